@@ -10,6 +10,7 @@ import pytest
 
 import wobblingmass as wm
 from wobblingmass.errors import ModelError
+from wobblingmass.model import Model
 
 DATA = Path(__file__).parent / "data" / "models"
 
@@ -137,6 +138,57 @@ def test_parameter_paths(benchmark_model):
         ModelError, match=re.escape("segments.shank.soft.mass = -1.0: expected mass (kg) > 0")
     ):
         m.with_values({"segments.shank.soft.mass": -1.0})
+
+
+def test_with_values_shares_nothing_it_changes(benchmark_model):
+    """with_values copies only the tables on the paths it sets (copy on write): the
+    base model's data, and models made from it before, are never changed, and the
+    result is the model a full copy of the data gives."""
+    m = benchmark_model
+    before = m.to_dict()
+    first = m.with_values({"segments.shank.soft.mass": 4.0})
+    values = {"segments.*.soft.connections.*.k1": 7e4, "contacts.heel.a": 3.0e10}
+    fast = m.with_values(values)
+    # the same model as a full deep copy of the data with the values set
+    data = m.to_dict()
+    for seg in data["segments"].values():
+        if "soft" in seg:
+            for conn in seg["soft"]["connections"].values():
+                conn["k1"] = 7e4
+    data["contacts"]["heel"]["a"] = 3.0e10
+    assert fast.spec == Model.from_dict(data, m.source).spec
+    assert m.to_dict() == before  # the base is untouched, through its shared view too
+    assert m.get("contacts.heel.a") == 3.4e10 and m.get("segments.shank.soft.mass") == 5.355
+    assert first.get("segments.shank.soft.mass") == 4.0
+    assert first.get("contacts.heel.a") == 3.4e10  # not the later model's value
+    # a chain of with_values starts from each model's own data
+    assert (
+        fast.with_values({"contacts.heel.a": 2e10}).get("segments.thigh.soft.connections.hip.k1")
+        == 7e4
+    )
+
+
+def test_identity_memo_is_bounded_and_keyed_by_identity():
+    from wobblingmass._memo import IdentityMemo
+
+    memo = IdentityMemo(2)
+    calls = []
+
+    def value(tag):
+        calls.append(tag)
+        return tag
+
+    a, b, c = object(), object(), object()
+    assert memo.get(a, "k", lambda: value("a")) == "a"
+    assert memo.get(a, "k", lambda: value("again")) == "a"  # a hit: not recomputed
+    assert memo.get(a, "other", lambda: value("a2")) == "a2"  # another key, same object
+    assert memo.get(b, "k", lambda: value("b")) == "b"
+    assert len(memo) == 2  # bounded: the oldest entry (a, "k") went
+    assert memo.get(a, "k", lambda: value("a3")) == "a3"
+    assert calls == ["a", "a2", "b", "a3"]
+    with pytest.raises(ZeroDivisionError):  # a failed computation is not stored
+        memo.get(c, "k", lambda: 1 / 0)
+    assert memo.get(c, "k", lambda: value("c")) == "c"
 
 
 # --- bad model files, each with its exact message --------------------------------

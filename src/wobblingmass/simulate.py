@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import threading
 import time as _time
-from collections import OrderedDict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from wobblingmass._memo import IdentityMemo
 from wobblingmass.dynamics.compiled import CompiledModel, compile_model
 from wobblingmass.dynamics.eom import Work, make_work
 from wobblingmass.dynamics.integrator import (
@@ -64,22 +65,26 @@ def prepare(
 
 #: the last few models compiled, by identity (a Model is immutable): simulating the
 #: same Model object again skips compiling it
-_COMPILED: OrderedDict[int, CompiledModel] = OrderedDict()
 COMPILED_CACHE_SIZE = 16
+_COMPILED = IdentityMemo(COMPILED_CACHE_SIZE)
 
 
 def compiled_for(model: Model) -> CompiledModel:
     """``compile_model(model)``, reused while the same Model object is simulated again."""
-    key = id(model)
-    hit = _COMPILED.get(key)
-    if hit is not None and hit.model is model:
-        _COMPILED.move_to_end(key)
-        return hit
-    compiled = compile_model(model)
-    _COMPILED[key] = compiled  # holds the model, so its id is not reused while cached
-    while len(_COMPILED) > COMPILED_CACHE_SIZE:
-        _COMPILED.popitem(last=False)
-    return compiled
+    return _COMPILED.get(model, "compiled", lambda: compile_model(model))
+
+
+#: the integrator's step storage, one per thread and kept between runs: a run copies
+#: out the steps it took, and allocating max_steps rows anew cost about 20 us a run
+_HISTORY = threading.local()
+
+
+def _history(capacity: int, ny: int) -> History:
+    h = getattr(_HISTORY, "h", None)
+    if h is None or h.y.shape != (capacity, ny):
+        h = History.empty(capacity, ny)
+        _HISTORY.h = h
+    return h
 
 
 def run_engine(
@@ -96,7 +101,7 @@ def run_engine(
     e_atol = opt.energy_atol
     if e_atol is None:
         e_atol = opt.rtol * max(touchdown_energy(compiled), 1.0)
-    history = History.empty(opt.max_steps + 1, compiled.ny)
+    history = _history(opt.max_steps + 1, compiled.ny)
     bps = np.array(compiled.breakpoints, dtype=float)
     t0 = _time.perf_counter()
     out = integrate(P, W, compiled.y0, 0.0, t_end, bps, step_settings(opt, e_atol, t_end), history)

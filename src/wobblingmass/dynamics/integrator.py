@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from wobblingmass.dynamics.arena import carve
 from wobblingmass.dynamics.eom import eval_contact, force_jacobian, link_point, rhs
 from wobblingmass.dynamics.forces import FASTMATH
 
@@ -204,7 +205,8 @@ class History(NamedTuple):
 
     @classmethod
     def empty(cls, capacity: int, ny: int) -> History:
-        return cls(np.empty(capacity), np.empty((capacity, ny)), np.empty((capacity, ny)))
+        rows = ((capacity, ny), np.float64)
+        return cls(*carve([(capacity, np.float64), rows, rows]))
 
 
 class Scratch(NamedTuple):
@@ -232,13 +234,15 @@ class Scratch(NamedTuple):
 
 
 def make_scratch(nq: int, ny: int, nk: int, stages: int = 4) -> Scratch:
-    z = np.zeros
+    f8 = np.float64
+    sizes = {
+        "y": ny, "f": ny, "ynew": ny, "yst": ny, "fst": ny, "err": ny, "U": (stages, ny),
+        "R": ny, "Mf": (nq, nq), "Kf": (nq, nq), "Cf": (nq, nq), "LU": (nq, nq),
+        "LUd": (nq, nq), "d0": nq, "xs": nq, "piv": nq, "bvec": nq, "k_now": nk, "k_jac": nk,
+    }  # fmt: skip
     return Scratch(
-        y=z(ny), f=z(ny), ynew=z(ny), yst=z(ny), fst=z(ny), err=z(ny), U=z((stages, ny)),
-        R=z(ny), Mf=z((nq, nq)), Kf=z((nq, nq)), Cf=z((nq, nq)), LU=z((nq, nq)),
-        LUd=z((nq, nq)), d0=z(nq), xs=z(nq), piv=np.zeros(nq, dtype=np.int64), bvec=z(nq),
-        k_now=z(nk), k_jac=z(nk),
-    )  # fmt: skip
+        *carve([(sizes[name], np.int64 if name == "piv" else f8) for name in Scratch._fields])
+    )
 
 
 class Integration(NamedTuple):
@@ -482,7 +486,10 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
     nk = P.cont_link.shape[0]
     k_now = X.k_now
     k_jac = X.k_jac
-    contact_stiffness(P, W, y[nq : 2 * nq], k_now)
+    # the contacts' stiffness is tracked only where a Jacobian may serve several steps
+    reuse = S.max_jacobian_age > 1
+    if reuse:
+        contact_stiffness(P, W, y[nq : 2 * nq], k_now)
     h_fact = -1.0  # the step size the current factors are for (none yet)
     ib_jac = -1
 
@@ -492,7 +499,7 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
         t_stop = bps[ib] if ib < bps.shape[0] else t_end
 
         stale = jac_age >= S.max_jacobian_age or ib != ib_jac
-        if stale or drifted(k_now, k_jac, S.jacobian_drift):
+        if stale or (reuse and drifted(k_now, k_jac, S.jacobian_drift)):
             force_jacobian(P, t, y, W, Mf, Kf, Cf, False)  # W holds y's kinematics
             counters[_N_JACOBIANS] += 1
             jac_age = 0
@@ -537,19 +544,21 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                         fst[k] = f[k]
                 else:
                     for k in range(ny):
-                        s = y[k]
-                        for j in range(i):
-                            s += ta[i, j] * U[j, k]
-                        yst[k] = s
+                        yst[k] = y[k]
+                    for j in range(i):
+                        aij = ta[i, j]
+                        for k in range(ny):
+                            yst[k] += aij * U[j, k]
                     counters[_N_RHS] += 1
                     if not rhs(P, t + tct[i] * h, yst, W, fst):
                         stage_ok = False
                         break
                 for k in range(ny):
-                    s = fst[k]
-                    for j in range(i):
-                        s += (tc[i, j] / h) * U[j, k]
-                    R[k] = s
+                    R[k] = fst[k]
+                for j in range(i):
+                    cij = tc[i, j] / h
+                    for k in range(ny):
+                        R[k] += cij * U[j, k]
                 # reduced solve for the velocity increments
                 # b = h gamma K R_q + M R_v: on the structural pattern, or dense
                 if P.sp_sparse:
@@ -585,13 +594,14 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
             errnorm = 0.0
             if stage_ok:
                 for k in range(ny):
-                    s = y[k]
-                    e = 0.0
-                    for i in range(ns):
-                        s += tm[i] * U[i, k]
-                        e += te[i] * U[i, k]
-                    ynew[k] = s
-                    err[k] = e
+                    ynew[k] = y[k]
+                    err[k] = 0.0
+                for i in range(ns):
+                    mi = tm[i]
+                    ei = te[i]
+                    for k in range(ny):
+                        ynew[k] += mi * U[i, k]
+                        err[k] += ei * U[i, k]
                 for k in range(ny):
                     sc = max(abs(y[k]), abs(ynew[k])) * rtol
                     sc += S.atol_q if k < 2 * nq else S.atol_e
@@ -611,7 +621,8 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                     force_jacobian(P, t, y, W, Mf, Kf, Cf, True)
                     counters[_N_JACOBIANS] += 1
                     jac_age = 0
-                    contact_stiffness(P, W, y[nq : 2 * nq], k_jac)
+                    if reuse:
+                        contact_stiffness(P, W, y[nq : 2 * nq], k_jac)
                     h_fact = -1.0
                 continue
 
@@ -634,7 +645,8 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                 Fh[npts, k] = f[k]
             npts += 1
             jac_age += 1
-            contact_stiffness(P, W, y[nq : 2 * nq], k_now)
+            if reuse:
+                contact_stiffness(P, W, y[nq : 2 * nq], k_now)
             fac = SAFETY * max(errnorm, ERROR_FLOOR) ** ERROR_EXPONENT
             fac = min(FAC_MAX, max(FAC_MIN, fac))
             if rejected_last:

@@ -23,11 +23,16 @@ from typing import Any
 import tomli_w
 from pydantic import BaseModel, ValidationError
 
+from wobblingmass._memo import IdentityMemo
 from wobblingmass._suggest import did_you_mean
 from wobblingmass.errors import ModelError
 from wobblingmass.model.schema import BodyParams, ModelSpec, check_references, touchdown_speed
 
 BUILTIN_PACKAGE = "wobblingmass.model.builtin"
+
+
+#: what is derived from a Model (its plain data, its resolved parameter paths)
+_DERIVED = IdentityMemo(64)
 
 
 @dataclass(frozen=True)
@@ -209,38 +214,51 @@ class Model:
         return Model(spec=model.spec, source=self.source, rigid=rigid)
 
     # -- parameter paths ----------------------------------------------------
+    def _plain(self) -> dict[str, Any]:
+        """``to_dict()``, computed once per Model and shared: never to be modified."""
+        return _DERIVED.get(self, "plain", self.to_dict)
+
+    def _paths(self, path: str) -> list[list[str]]:
+        """``resolve_paths`` on this model, once per path (the key lists are shared)."""
+        return _DERIVED.get(
+            self, ("paths", path), lambda: resolve_paths(self._plain(), path, self.source)
+        )
+
     def get(self, path: str) -> float:
         """The numeric value at a dotted path, e.g. ``segments.shank.soft.mass``."""
-        matches = resolve_paths(self.to_dict(), path, self.source)
+        matches = self._paths(path)
         if len(matches) != 1:
             raise ModelError(self.source, [f"{path}: matches {len(matches)} values, expected one"])
-        return _get(self.to_dict(), matches[0])
+        return _get(self._plain(), matches[0])
 
     def with_values(self, values: Mapping[str, float]) -> Model:
         """A new, re-validated model with the values at the given dotted paths replaced.
 
         ``*`` matches any one key, so ``segments.thigh.soft.connections.*.k1``
-        sets every thigh connection's ``k1``.
+        sets every thigh connection's ``k1``.  The new model is validated in full
+        (the schema's bounds and every cross-reference check); only the tables on
+        the paths set are copied from this model's plain data.
         """
-        data = self.to_dict()
+        data = dict(self._plain())
+        copied = {id(data)}
         for path, value in values.items():
-            for parts in resolve_paths(data, path, self.source):
+            for parts in self._paths(path):
                 old = _get(data, parts)
                 if not isinstance(old, int | float) or isinstance(old, bool):
                     raise ModelError(
                         self.source,
                         [f"{'.'.join(parts)} = {old!r}: not a number, cannot be set to {value!r}"],
                     )
-                _set(data, parts, float(value))
+                _set_copied(data, parts, float(value), copied)
         model = Model.from_dict(data, self.source)
         return Model(spec=model.spec, source=self.source, rigid=self.rigid)
 
     def scaled(self, factors: Mapping[str, float]) -> Model:
         """A new model with the values at the given paths multiplied by factors."""
-        data = self.to_dict()
+        data = self._plain()
         values: dict[str, float] = {}
         for path, factor in factors.items():
-            for parts in resolve_paths(data, path, self.source):
+            for parts in self._paths(path):
                 values[".".join(parts)] = _get(data, parts) * float(factor)
         return self.with_values(values)
 
@@ -390,6 +408,20 @@ def _get(data: Any, parts: list[str]) -> Any:
 
 def _set(data: Any, parts: list[str], value: Any) -> None:
     _get(data, parts[:-1])[parts[-1]] = value
+
+
+def _set_copied(data: dict, parts: list[str], value: Any, copied: set[int]) -> None:
+    """``_set`` on a tree that shares its tables with another: each table on the path
+    not yet in ``copied`` (by id) is copied first, so the other tree is never changed."""
+    node = data
+    for p in parts[:-1]:
+        child = node[p]
+        if id(child) not in copied:
+            child = dict(child)
+            node[p] = child
+            copied.add(id(child))
+        node = child
+    node[parts[-1]] = value
 
 
 def _tuples_to_lists(obj: Any) -> Any:

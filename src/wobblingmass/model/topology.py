@@ -31,6 +31,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from wobblingmass._memo import IdentityMemo
+
 SOFT_SUFFIX = ".soft"
 
 
@@ -102,8 +104,17 @@ class TopologyError(ValueError):
         self.problems = list(problems)
 
 
+#: resolved structures and touchdown states of the last few specs (a ModelSpec is
+#: immutable): validating a model and compiling it both need them
+_DERIVED = IdentityMemo(8)
+
+
 def resolve(spec: Any) -> Topology:
     """Resolve the structure of a validated ``ModelSpec``; raise ``TopologyError``."""
+    return _DERIVED.get(spec, "topology", lambda: _resolve(spec))
+
+
+def _resolve(spec: Any) -> Topology:
     problems: list[str] = []
     trees = _trees(spec, problems)
     soft = tuple(n for n, s in spec.segments.items() if s.soft is not None)
@@ -409,8 +420,17 @@ def touchdown_state(spec: Any, topo: Topology, v_down: float) -> dict[str, BodyM
     """The state of every body at touchdown from the scenario; raise ``TopologyError``.
 
     ``v_down`` is the common downward speed (the shorthand of ``drop_height`` or
-    ``touchdown_velocity``; 0 when every moving body has its own velocity).
+    ``touchdown_velocity``; 0 when every moving body has its own velocity).  A new
+    dict each call (of immutable records), computed once per spec, structure and speed.
     """
+    key = ("touchdown", float(v_down))
+    held, state = _DERIVED.get(spec, key, lambda: (topo, _touchdown_state(spec, topo, v_down)))
+    if held is not topo:  # another structure than the one memoised: not reused
+        state = _touchdown_state(spec, topo, v_down)
+    return dict(state)
+
+
+def _touchdown_state(spec: Any, topo: Topology, v_down: float) -> dict[str, BodyMotion]:
     import math
 
     sc = spec.scenario
