@@ -51,3 +51,9 @@ def test_work_arrays_are_carved():
     W = make_work(compile_model(wm.load_builtin()).packed)
     assert W.Msk.shape == (15, 15) and W.jidx.dtype == np.int64
     _check_layout(W)
+
+
+def test_carve_takes_only_8_byte_items():
+    with pytest.raises(ValueError) as exc:
+        carve([(3, np.float32)])
+    assert str(exc.value) == "carve: float32 has 4-byte items: expected 8-byte items"
