@@ -55,7 +55,7 @@ out = {}
 m = wm.load_builtin()
 if what == "single":
     cm = compile_model(m); W = make_work(cm.packed)
-    out["engine_ms"] = med(lambda: run_engine(cm, None, W), 15)
+    out["engine_ms"] = med(lambda: run_engine(cm, None, W), 40)
     out["simulate_ms"] = med(lambda: wm.simulate(m), 15)
     out["simulate_summary_ms"] = med(lambda: wm.simulate(m).summary(), 15)
     out["summary_path_ms"] = med(lambda: simulate_summary(m), 15)
@@ -74,7 +74,7 @@ elif what == "scaling":
     for name, mm in models.items():
         cm = compile_model(mm); W = make_work(cm.packed)
         r = wm.simulate(mm)
-        out[name] = {"engine_ms": med(lambda: run_engine(cm, None, W), 7), "steps": r.solver.steps,
+        out[name] = {"engine_ms": med(lambda: run_engine(cm, None, W), 20), "steps": r.solver.steps,
                      "jacobians": r.solver.jacobians, "nq": cm.nq}
 elif what == "batch":
     rng = np.random.default_rng(0)

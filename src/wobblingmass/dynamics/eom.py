@@ -23,7 +23,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from wobblingmass.dynamics.arena import carve
 from wobblingmass.dynamics.forces import (
     FASTMATH,
     actuator_torque,
@@ -60,12 +59,25 @@ def make_work(packed) -> Work:
     nl = packed.link_mass.shape[0]
     nq = int((packed.tree_nq).sum())
     m = 2 * (nl + 3)
-    sizes = {
-        "cs": (nl, 2), "anc": (nl, 2), "ancv": (nl, 2), "Lw": (nl, 2), "wc": (nl, 2),
-        "S": (nl, 2), "D": nl, "Q": nq, "Msk": (nq, nq), "jidx": m, "jval": (m, 2),
-        "jdot": (m, 2), "jlev": (m, 2), "jrot": m, "gk": (m, 2), "gc": (m, 2), "tmp": nq,
-    }  # fmt: skip
-    return Work(*carve([(sizes[f], np.int64 if f == "jidx" else np.float64) for f in Work._fields]))
+    return Work(
+        cs=np.zeros((nl, 2)),
+        anc=np.zeros((nl, 2)),
+        ancv=np.zeros((nl, 2)),
+        Lw=np.zeros((nl, 2)),
+        wc=np.zeros((nl, 2)),
+        S=np.zeros((nl, 2)),
+        D=np.zeros(nl),
+        Q=np.zeros(nq),
+        Msk=np.zeros((nq, nq)),
+        jidx=np.zeros(m, dtype=np.int64),
+        jval=np.zeros((m, 2)),
+        jdot=np.zeros((m, 2)),
+        jlev=np.zeros((m, 2)),
+        jrot=np.zeros(m),
+        gk=np.zeros((m, 2)),
+        gc=np.zeros((m, 2)),
+        tmp=np.zeros(nq),
+    )
 
 
 # ---------------------------------------------------------------------------

@@ -31,7 +31,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from wobblingmass.dynamics.arena import carve
 from wobblingmass.dynamics.eom import eval_contact, force_jacobian, link_point, rhs
 from wobblingmass.dynamics.forces import FASTMATH
 
@@ -205,8 +204,7 @@ class History(NamedTuple):
 
     @classmethod
     def empty(cls, capacity: int, ny: int) -> History:
-        rows = ((capacity, ny), np.float64)
-        return cls(*carve([(capacity, np.float64), rows, rows]))
+        return cls(np.empty(capacity), np.empty((capacity, ny)), np.empty((capacity, ny)))
 
 
 class Scratch(NamedTuple):
@@ -234,15 +232,13 @@ class Scratch(NamedTuple):
 
 
 def make_scratch(nq: int, ny: int, nk: int, stages: int = 4) -> Scratch:
-    f8 = np.float64
-    sizes = {
-        "y": ny, "f": ny, "ynew": ny, "yst": ny, "fst": ny, "err": ny, "U": (stages, ny),
-        "R": ny, "Mf": (nq, nq), "Kf": (nq, nq), "Cf": (nq, nq), "LU": (nq, nq),
-        "LUd": (nq, nq), "d0": nq, "xs": nq, "piv": nq, "bvec": nq, "k_now": nk, "k_jac": nk,
-    }  # fmt: skip
+    z = np.zeros
     return Scratch(
-        *carve([(sizes[name], np.int64 if name == "piv" else f8) for name in Scratch._fields])
-    )
+        y=z(ny), f=z(ny), ynew=z(ny), yst=z(ny), fst=z(ny), err=z(ny), U=z((stages, ny)),
+        R=z(ny), Mf=z((nq, nq)), Kf=z((nq, nq)), Cf=z((nq, nq)), LU=z((nq, nq)),
+        LUd=z((nq, nq)), d0=z(nq), xs=z(nq), piv=np.zeros(nq, dtype=np.int64), bvec=z(nq),
+        k_now=z(nk), k_jac=z(nk),
+    )  # fmt: skip
 
 
 class Integration(NamedTuple):
