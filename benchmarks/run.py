@@ -181,11 +181,16 @@ def accuracy(settings: list[tuple[str, wm.SolverOptions]], runs: int) -> list[di
                 "peak_error_pct": 0.0,
                 "max_dFx_BW": 0.0,
                 "max_dFy_BW": 0.0,
+                "max_dFx_steps_BW": 0.0,
+                "max_dFy_steps_BW": 0.0,
             }
         )
         for name, opt in settings:
             r = wm.simulate(m, options=opt)
             d = np.abs(r.grf - ref.grf).max(axis=0) / bw
+            # the same difference at the run's own step points: what the steps reached,
+            # without the cubic Hermite interpolation between them
+            at_steps = step_point_grf_error(r, ref) / bw
             t = timed(lambda m=m, opt=opt: wm.simulate(m, options=opt), runs)
             rows.append(
                 {
@@ -201,9 +206,23 @@ def accuracy(settings: list[tuple[str, wm.SolverOptions]], runs: int) -> list[di
                     "peak_error_pct": 100 * (r.peak.value_N / ref.peak.value_N - 1),
                     "max_dFx_BW": float(d[0]),
                     "max_dFy_BW": float(d[1]),
+                    "max_dFx_steps_BW": float(at_steps[0]),
+                    "max_dFy_steps_BW": float(at_steps[1]),
                 }
             )
     return rows
+
+
+def step_point_grf_error(r, ref) -> np.ndarray:
+    """Largest |GRF difference| (x, y; N) of ``r`` from ``ref`` at ``r``'s step points."""
+    from wobblingmass.dynamics.eom import make_work
+    from wobblingmass.simulate import contact_samples
+
+    T = r.dense.t
+    W = make_work(r.compiled.packed)
+    own = contact_samples(r.compiled, r.dense, T, W)[1].sum(axis=1)
+    other = contact_samples(ref.compiled, ref.dense, T, W)[1].sum(axis=1)
+    return np.abs(own - other).max(axis=0)
 
 
 def batch(n: int, metrics=None) -> dict:
@@ -361,16 +380,23 @@ def main(argv=None) -> int:
     acc = accuracy(settings, runs)
     print(
         "| variant | setting | steps | Jacobians | simulate() median | peak vertical GRF | "
-        "peak error | max dFx | max dFy | max energy residual |\n" + "|---" * 10 + "|"
+        "peak error | max dFx | max dFy | at the steps: dFx, dFy | max energy residual |\n"
+        + "|---" * 11
+        + "|"
     )
     for r in acc:
         print(
             f"| {r['variant']} | {r['setting']} | {r['steps']} | {r['jacobians']} | "
             f"{r['simulate_median_ms']:.2f} ms | "
             f"{r['peak_BW']:.4f} BW | {r['peak_error_pct']:+.5f} % | {r['max_dFx_BW']:.4f} BW | "
-            f"{r['max_dFy_BW']:.4f} BW | {r['energy_residual_rel']:.1e} |"
+            f"{r['max_dFy_BW']:.4f} BW | {r['max_dFx_steps_BW']:.4f}, "
+            f"{r['max_dFy_steps_BW']:.4f} BW | {r['energy_residual_rel']:.1e} |"
         )
-    print("\n(errors against the reference setting, over every 0.1 ms output sample)\n")
+    print(
+        "\n(errors against the reference setting, over every 0.1 ms output sample; 'at the "
+        "steps': at the setting's own step points, without the cubic Hermite interpolation "
+        "between them)\n"
+    )
 
     b = batch(n_batch)
     b_lean = batch(n_batch, metrics=GRF_METRICS)
