@@ -324,3 +324,27 @@ def test_one_and_two_segment_models_load():
     two = wm.load_model(DATA / "two_segment.toml")
     assert one.segment_names == ["block"] and not one.spec.joints
     assert two.segment_names == ["foot", "shank"]
+
+
+def test_step_storage_is_kept_per_thread_up_to_its_size():
+    """A run's steps are copied out of the storage, so the next run may reuse it; only
+    storage up to KEEP_HISTORY_BYTES is kept (a tight-tolerance run's is freed)."""
+    import importlib
+    import threading
+
+    S = importlib.import_module("wobblingmass.simulate")  # the module, not the function
+
+    small = S._history(101, 43)
+    assert S._history(101, 43) is small  # kept
+    assert S._history(102, 43) is not small  # another size: new storage
+    big_rows = S.KEEP_HISTORY_BYTES // (8 * (2 * 43 + 1)) + 1
+    big = S._history(big_rows, 43)
+    assert S._history(big_rows, 43) is not big  # too large to keep
+    other = []
+    t = threading.Thread(target=lambda: other.append(S._history(102, 43)))
+    t.start()
+    t.join()
+    assert other[0] is not S._history(102, 43)  # one storage per thread
+    r1 = wm.simulate(duration=0.01)
+    r2 = wm.simulate(duration=0.01)
+    assert r1.dense.y is not r2.dense.y and (r1.dense.y == r2.dense.y).all()

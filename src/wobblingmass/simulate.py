@@ -74,12 +74,16 @@ def compiled_for(model: Model) -> CompiledModel:
     return _COMPILED.get(model, "compiled", lambda: compile_model(model))
 
 
-#: the integrator's step storage, one per thread and kept between runs: a run copies
-#: out the steps it took, and allocating max_steps rows anew cost about 20 us a run
+#: the integrator's step storage, one per thread and kept between runs (a run copies
+#: out the steps it took; allocating max_steps rows anew cost about 20 us a run) up to
+#: this size: a larger one (a tight-tolerance run's 400,000 steps) is freed after its run
+KEEP_HISTORY_BYTES = 64 * 2**20
 _HISTORY = threading.local()
 
 
 def _history(capacity: int, ny: int) -> History:
+    if 8 * capacity * (2 * ny + 1) > KEEP_HISTORY_BYTES:
+        return History.empty(capacity, ny)
     h = getattr(_HISTORY, "h", None)
     if h is None or h.y.shape != (capacity, ny):
         h = History.empty(capacity, ny)
