@@ -189,7 +189,7 @@ def accuracy(settings: list[tuple[str, wm.SolverOptions]], runs: int) -> list[di
             r = wm.simulate(m, options=opt)
             d = np.abs(r.grf - ref.grf).max(axis=0) / bw
             # the same difference at the run's own step points: what the steps reached,
-            # without the cubic Hermite interpolation between them
+            # without the dense output between them
             at_steps = step_point_grf_error(r, ref) / bw
             t = timed(lambda m=m, opt=opt: wm.simulate(m, options=opt), runs)
             rows.append(
@@ -394,8 +394,7 @@ def main(argv=None) -> int:
         )
     print(
         "\n(errors against the reference setting, over every 0.1 ms output sample; 'at the "
-        "steps': at the setting's own step points, without the cubic Hermite interpolation "
-        "between them)\n"
+        "steps': at the setting's own step points, without the dense output between them)\n"
     )
 
     b = batch(n_batch)

@@ -337,7 +337,7 @@ def test_step_storage_is_kept_per_thread_up_to_its_size():
     small = S._history(101, 43)
     assert S._history(101, 43) is small  # kept
     assert S._history(102, 43) is not small  # another size: new storage
-    big_rows = S.KEEP_HISTORY_BYTES // (8 * (2 * 43 + 1)) + 1
+    big_rows = S.KEEP_HISTORY_BYTES // S.History.nbytes(1, 43) + 1
     big = S._history(big_rows, 43)
     assert S._history(big_rows, 43) is not big  # too large to keep
     other = []

@@ -48,14 +48,24 @@ class Peak:
 
 @dataclass(frozen=True, eq=False)
 class DenseOutput:
-    """The accepted steps; calling it evaluates the solution by cubic Hermite interpolation."""
+    """The accepted steps; calling it evaluates the solution between them (the
+    integrator's dense output, :func:`wobblingmass.dynamics.integrator.interpolate`)."""
 
     t: np.ndarray  # (nsteps + 1,) s
     y: np.ndarray  # (nsteps + 1, ny)
     ydot: np.ndarray  # (nsteps + 1, ny)
+    #: (nsteps + 1, 3, ny): each step as a cubic in its fraction (the last row unused)
+    coef: np.ndarray
+
+    @classmethod
+    def from_points(cls, t: np.ndarray, y: np.ndarray, ydot: np.ndarray) -> DenseOutput:
+        """A solution known only at points with their derivatives (cubic Hermite)."""
+        from wobblingmass.dynamics.integrator import hermite_coefficients
+
+        return cls(t, y, ydot, hermite_coefficients(t, y, ydot))
 
     def __call__(self, times: np.ndarray) -> np.ndarray:
-        from wobblingmass.dynamics.integrator import hermite
+        from wobblingmass.dynamics.integrator import interpolate
 
         tq = np.atleast_1d(np.asarray(times, dtype=float))
         if tq.size and (tq.min() < self.t[0] - 1e-12 or tq.max() > self.t[-1] + 1e-12):
@@ -66,7 +76,7 @@ class DenseOutput:
             out[:] = self.y[0]
             return out
         sorted_out = np.empty_like(out)
-        hermite(self.t, self.y, self.ydot, self.t.size, tq[order], sorted_out)
+        interpolate(self.t, self.y, self.coef, self.t.size, tq[order], sorted_out)
         out[order] = sorted_out
         return out
 

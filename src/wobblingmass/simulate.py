@@ -82,7 +82,7 @@ _HISTORY = threading.local()
 
 
 def _history(capacity: int, ny: int) -> History:
-    if 8 * capacity * (2 * ny + 1) > KEEP_HISTORY_BYTES:
+    if History.nbytes(capacity, ny) > KEEP_HISTORY_BYTES:
         return History.empty(capacity, ny)
     h = getattr(_HISTORY, "h", None)
     if h is None or h.y.shape != (capacity, ny):
@@ -119,8 +119,11 @@ def run_engine(
         raise SimulationError(compiled.model.name, out.t_reached, reason)
     npts = out.n_points
     counters = out.counters
-    Th, Yh, Fh = history
-    dense = DenseOutput(Th[:npts].copy(), Yh[:npts].copy(), Fh[:npts].copy())
+    coef = history.coef[:npts].copy()
+    coef[-1] = 0.0  # no step starts at the last point
+    dense = DenseOutput(
+        history.t[:npts].copy(), history.y[:npts].copy(), history.ydot[:npts].copy(), coef
+    )
     stats = SolverStats(
         steps=int(counters[Counter.STEPS]),
         rejected=int(counters[Counter.REJECTED]),
@@ -245,7 +248,7 @@ def contact_samples(compiled, d: DenseOutput, T: np.ndarray, W: Work):
     Y = np.empty((T.size, compiled.ny))
     CF = np.empty((T.size, nk, 2))
     CP = np.empty((T.size, nk, 2))
-    if not sample_contacts(compiled.packed, W, d.t, d.y, d.ydot, d.t.size, T, Y, CF, CP):
+    if not sample_contacts(compiled.packed, W, d.t, d.y, d.coef, d.t.size, T, Y, CF, CP):
         bad = ~np.isfinite(CF).all(axis=(1, 2))
         raise SimulationError(
             compiled.model.name, float(T[np.argmax(bad)]), "derived signals are non-finite"
@@ -260,7 +263,7 @@ def _peak(compiled, dense, T, fy, W) -> Peak:
     search on the dense output then finds it to 1e-12 s.
     """
     t_pk, f_pk, _k = peak_from_samples(
-        compiled.packed, W, dense.t, dense.y, dense.ydot, dense.t.size, T, np.ascontiguousarray(fy)
+        compiled.packed, W, dense.t, dense.y, dense.coef, dense.t.size, T, np.ascontiguousarray(fy)
     )
     bw = compiled.body_weight
     return Peak(value_N=float(f_pk), value_BW=float(f_pk) / bw, time_s=float(t_pk))
@@ -317,7 +320,7 @@ def summarise(
         W,
         d.t,
         d.y,
-        d.ydot,
+        d.coef,
         d.t.size,
         T,
         compiled.seg_end,
@@ -350,7 +353,9 @@ def _spanning(d: DenseOutput) -> DenseOutput:
     """The dense output, with a zero-length run's one point repeated (an interval to evaluate)."""
     if d.t.size > 1:
         return d
-    return DenseOutput(np.array([d.t[0], d.t[0] + 1.0]), np.repeat(d.y, 2, 0), d.ydot.repeat(2, 0))
+    return DenseOutput.from_points(
+        np.array([d.t[0], d.t[0] + 1.0]), np.repeat(d.y, 2, 0), d.ydot.repeat(2, 0)
+    )
 
 
 def _finish_summary(run, d, T, red, W, grf_data, metrics, dissipated_names=()) -> dict:
@@ -394,7 +399,7 @@ def grf_rms_against(compiled, dense: DenseOutput, grf_data, W: Work) -> float:
              f"[{dense.t[0]:g}, {dense.t[-1]:g}] s"],
         )  # fmt: skip
     Y = np.empty((t.size, compiled.ny))
-    return float(grf_rms(compiled.packed, W, dense.t, dense.y, dense.ydot, dense.t.size, t, f, Y))
+    return float(grf_rms(compiled.packed, W, dense.t, dense.y, dense.coef, dense.t.size, t, f, Y))
 
 
 def simulate_summary(

@@ -13,8 +13,8 @@ the size of the generalised coordinates: with ``T = [[0, I], [M^-1 K, M^-1 C]]``
 each stage solves ``(M / (h gamma) - C - h gamma K) U_v = M R_v + h gamma K R_q``.
 
 The whole loop runs compiled (numba) and allocates only at its start.  Accepted
-steps ``(t, y, dy/dt)`` are stored so that the solution can be evaluated at any
-time by cubic Hermite interpolation (dense output).
+steps ``(t, y, dy/dt)`` are stored with each step's dense output (a cubic in the
+step's fraction, from its stages) so that the solution can be evaluated at any time.
 
 :func:`integrate` takes the settings as one :class:`StepSettings` record and
 returns an :class:`Integration` (a :class:`Status`, the points stored, the time
@@ -63,11 +63,30 @@ _BHAT = np.array(
 )
 
 
+# Dense output of ROS34PW2 (order 3): the solution inside a step is
+# y(t0 + theta h) = y0 + sum_i b_i(theta) k_i with b_i(theta) = sum_j B[i, j] theta^(j+1),
+# B from PETSc's TSROSWRA34PW2 (src/ts/impls/rosw/rosw.c, its 'binterpt'); b_i(1) = b_i.
+# Unlike a cubic Hermite through the step's ends it uses the stages, so it follows the
+# stiff components (the velocities under the friction near sticking) inside the step as
+# the method does.  It serves the velocities; the positions and energy integrals keep the
+# Hermite, exact in its end slopes (velocities, powers): C1 across steps, and a dissipated
+# energy does not dip between the steps.
+_B_THETA = np.array(
+    [
+        [1.0564298455794094, -1.3864882699759573, 0.5721822314575016],
+        [2.296429974281067, -8.262611700275677, 4.742931142090097],
+        [-1.307599564525376, 7.250979895056055, -4.398120075195578],
+        [-1.045260255335102, 2.398120075195581, -0.9169932983520199],
+    ]
+)
+
+
 def transformed_tableau():
     """Coefficients of the transformed form (Hairer and Wanner, IV.7):
 
     ``(1/(h gamma) I - T) U_i = f(y + sum_j a_ij U_j) + sum_j (c_ij / h) U_j``,
-    ``y_new = y + sum_i m_i U_i``, error ``sum_i e_i U_i``.
+    ``y_new = y + sum_i m_i U_i``, error ``sum_i e_i U_i``; dense output
+    ``y(t0 + theta h) = y + sum_j theta^(j+1) sum_i d_ji U_i``.
     """
     ginv = np.linalg.inv(_GAMMA_MAT)
     a = _ALPHA @ ginv
@@ -75,10 +94,11 @@ def transformed_tableau():
     m = _B @ ginv
     e = m - _BHAT @ ginv
     ct = _ALPHA.sum(axis=1)
-    return a, c, m, e, ct, _GAMMA
+    d = np.ascontiguousarray(_B_THETA.T @ ginv)
+    return a, c, m, e, ct, _GAMMA, d
 
 
-TAB_A, TAB_C, TAB_M, TAB_E, TAB_CT, TAB_GAMMA = transformed_tableau()
+TAB_A, TAB_C, TAB_M, TAB_E, TAB_CT, TAB_GAMMA, TAB_D = transformed_tableau()
 
 
 class Status(IntEnum):
@@ -159,9 +179,12 @@ class Tableau(NamedTuple):
     e: np.ndarray  # (s,)
     ct: np.ndarray  # (s,) stage times / h
     gamma: float
+    d: np.ndarray  # (3, s) dense output: the theta^(j+1) coefficient is sum_i d[j, i] U_i
 
 
 TABLEAU = Tableau(*transformed_tableau())
+#: polynomial terms of the dense output (theta, theta^2, theta^3)
+DENSE_TERMS = TAB_D.shape[0]
 
 
 class StepSettings(NamedTuple):
@@ -201,10 +224,23 @@ class History(NamedTuple):
     t: np.ndarray  # (cap,)
     y: np.ndarray  # (cap, ny)
     ydot: np.ndarray  # (cap, ny)
+    #: (cap, 3, ny): row k holds the step from t[k] to t[k + 1] as
+    #: y(t[k] + theta h) = y[k] + theta c0 + theta^2 c1 + theta^3 c2 (the last row is unused)
+    coef: np.ndarray
+
+    @staticmethod
+    def nbytes(capacity: int, ny: int) -> int:
+        """The size of :meth:`empty`'s arrays (bytes)."""
+        return 8 * capacity * (1 + (2 + DENSE_TERMS) * ny)
 
     @classmethod
     def empty(cls, capacity: int, ny: int) -> History:
-        return cls(np.empty(capacity), np.empty((capacity, ny)), np.empty((capacity, ny)))
+        return cls(
+            np.empty(capacity),
+            np.empty((capacity, ny)),
+            np.empty((capacity, ny)),
+            np.empty((capacity, DENSE_TERMS, ny)),
+        )
 
 
 class Scratch(NamedTuple):
@@ -431,6 +467,8 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
     Th = H.t
     Yh = H.y
     Fh = H.ydot
+    Ch = H.coef
+    td = tab.d
     cap = Th.shape[0]
     ta = tab.a
     tc = tab.c
@@ -639,6 +677,30 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
             for k in range(ny):
                 Yh[npts, k] = y[k]
                 Fh[npts, k] = f[k]
+            # the dense output of the step just taken (row npts - 1): the velocities from
+            # the stages; the positions and energy integrals by the cubic Hermite through
+            # the step's ends, whose slopes (velocities, powers) are exact there, so that
+            # positions stay smooth (C1) from step to step and a dissipated energy, whose
+            # power is never negative, does not dip between the steps
+            kv0 = nq
+            kv1 = 2 * nq
+            for j in range(td.shape[0]):
+                for k in range(kv0, kv1):
+                    Ch[npts - 1, j, k] = 0.0
+                for i in range(ns):
+                    dji = td[j, i]
+                    for k in range(kv0, kv1):
+                        Ch[npts - 1, j, k] += dji * U[i, k]
+            hs = Th[npts] - Th[npts - 1]
+            for k in range(ny):
+                if kv0 <= k < kv1:
+                    continue
+                f0 = hs * Fh[npts - 1, k]
+                f1 = hs * Fh[npts, k]
+                dy = Yh[npts, k] - Yh[npts - 1, k]
+                Ch[npts - 1, 0, k] = f0
+                Ch[npts - 1, 1, k] = 3.0 * dy - 2.0 * f0 - f1
+                Ch[npts - 1, 2, k] = -2.0 * dy + f0 + f1
             npts += 1
             jac_age += 1
             if reuse:
@@ -659,25 +721,32 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
-def hermite(Th, Yh, Fh, npts, tq, out):
-    """Evaluate the dense output at the sorted times ``tq`` into ``out`` (len(tq), ny)."""
+def interpolate(Th, Yh, Ch, npts, tq, out):
+    """Evaluate the dense output at the sorted times ``tq`` into ``out`` (len(tq), ny).
+
+    ``Ch`` (npts, 3, ny): row k is the step from ``Th[k]`` as a cubic in
+    ``theta = (t - Th[k]) / h`` (see :class:`History`)."""
     ny = Yh.shape[1]
     k = 0
     for m in range(tq.shape[0]):
         t = tq[m]
         while k < npts - 2 and Th[k + 1] < t:
             k += 1
-        t0 = Th[k]
-        t1 = Th[k + 1]
-        h = t1 - t0
-        th = (t - t0) / h
-        th2 = th * th
-        th3 = th2 * th
-        h00 = 2.0 * th3 - 3.0 * th2 + 1.0
-        h10 = th3 - 2.0 * th2 + th
-        h01 = -2.0 * th3 + 3.0 * th2
-        h11 = th3 - th2
+        th = (t - Th[k]) / (Th[k + 1] - Th[k])
         for i in range(ny):
-            out[m, i] = (
-                h00 * Yh[k, i] + h10 * h * Fh[k, i] + h01 * Yh[k + 1, i] + h11 * h * Fh[k + 1, i]
-            )
+            out[m, i] = Yh[k, i] + th * (Ch[k, 0, i] + th * (Ch[k, 1, i] + th * Ch[k, 2, i]))
+
+
+def hermite_coefficients(t: np.ndarray, y: np.ndarray, ydot: np.ndarray) -> np.ndarray:
+    """The dense-output coefficients (``History.coef``) of the cubic Hermite through the
+    points ``(t, y, ydot)``: for a solution known only at samples (a result read back
+    from its files)."""
+    n, ny = y.shape
+    coef = np.zeros((n, DENSE_TERMS, ny))
+    if n > 1:
+        h = np.diff(t)[:, None]
+        y0, y1, f0, f1 = y[:-1], y[1:], h * ydot[:-1], h * ydot[1:]
+        coef[:-1, 0] = f0
+        coef[:-1, 1] = 3.0 * (y1 - y0) - 2.0 * f0 - f1
+        coef[:-1, 2] = 2.0 * (y0 - y1) + f0 + f1
+    return coef

@@ -15,7 +15,7 @@ from numba import njit
 
 from wobblingmass.dynamics.eom import contact_links_end, eval_contact, kinematics_upto
 from wobblingmass.dynamics.forces import FASTMATH
-from wobblingmass.dynamics.integrator import hermite
+from wobblingmass.dynamics.integrator import interpolate
 
 #: the golden-section search stops when its bracket is this short (s)
 PEAK_TIME_TOLERANCE = 1e-12
@@ -35,10 +35,10 @@ def vertical_grf(P, W, y):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
-def sample_contacts(P, W, Th, Yh, Fh, npts, T, Y, CF, CP):
+def sample_contacts(P, W, Th, Yh, Ch, npts, T, Y, CF, CP):
     """The states ``Y`` (nt, ny) at the sorted times ``T`` and each contact's force
     ``CF`` and position ``CP`` (nt, nk, 2) there.  Returns False if any is non-finite."""
-    hermite(Th, Yh, Fh, npts, T, Y)
+    interpolate(Th, Yh, Ch, npts, T, Y)
     nq = W.Q.shape[0]
     nl = contact_links_end(P)
     ok = True
@@ -58,7 +58,7 @@ def sample_contacts(P, W, Th, Yh, Fh, npts, T, Y, CF, CP):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def refine_peak(P, W, Th, Yh, Fh, npts, lo, hi):
+def refine_peak(P, W, Th, Yh, Ch, npts, lo, hi):
     """Maximum of the total vertical GRF on the dense output in ``[lo, hi]``.
 
     Golden-section search to ``PEAK_TIME_TOLERANCE``; returns ``(t_peak, F_peak)``.
@@ -72,10 +72,10 @@ def refine_peak(P, W, Th, Yh, Fh, npts, lo, hi):
     c = b - invphi * (b - a)
     d = a + invphi * (b - a)
     tq[0] = c
-    hermite(Th, Yh, Fh, npts, tq, buf)
+    interpolate(Th, Yh, Ch, npts, tq, buf)
     fc = vertical_grf(P, W, buf[0])
     tq[0] = d
-    hermite(Th, Yh, Fh, npts, tq, buf)
+    interpolate(Th, Yh, Ch, npts, tq, buf)
     fd = vertical_grf(P, W, buf[0])
     while b - a > PEAK_TIME_TOLERANCE:
         if fc > fd:
@@ -84,7 +84,7 @@ def refine_peak(P, W, Th, Yh, Fh, npts, lo, hi):
             fd = fc
             c = b - invphi * (b - a)
             tq[0] = c
-            hermite(Th, Yh, Fh, npts, tq, buf)
+            interpolate(Th, Yh, Ch, npts, tq, buf)
             fc = vertical_grf(P, W, buf[0])
         else:
             a = c
@@ -92,7 +92,7 @@ def refine_peak(P, W, Th, Yh, Fh, npts, lo, hi):
             fc = fd
             d = a + invphi * (b - a)
             tq[0] = d
-            hermite(Th, Yh, Fh, npts, tq, buf)
+            interpolate(Th, Yh, Ch, npts, tq, buf)
             fd = vertical_grf(P, W, buf[0])
     if fc > fd:
         return c, fc
@@ -100,7 +100,7 @@ def refine_peak(P, W, Th, Yh, Fh, npts, lo, hi):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def peak_from_samples(P, W, Th, Yh, Fh, npts, T, fy):
+def peak_from_samples(P, W, Th, Yh, Ch, npts, T, fy):
     """The peak vertical GRF: the largest sample, refined between its neighbours.
 
     Returns ``(t_peak, F_peak, k)`` with ``k`` the index of the largest sample.
@@ -112,7 +112,7 @@ def peak_from_samples(P, W, Th, Yh, Fh, npts, T, fy):
     best_t = T[k]
     best_f = fy[k]
     if fy[k] > 0.0 and 0 < k < T.shape[0] - 1:
-        t_pk, f_pk = refine_peak(P, W, Th, Yh, Fh, npts, T[k - 1], T[k + 1])
+        t_pk, f_pk = refine_peak(P, W, Th, Yh, Ch, npts, T[k - 1], T[k + 1])
         if f_pk > best_f:
             best_t = t_pk
             best_f = f_pk
@@ -120,10 +120,10 @@ def peak_from_samples(P, W, Th, Yh, Fh, npts, T, fy):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
-def grf_rms(P, W, Th, Yh, Fh, npts, T, F, Y):
+def grf_rms(P, W, Th, Yh, Ch, npts, T, F, Y):
     """Root-mean-square difference (N) of the total vertical GRF at the sorted
     times ``T`` from the values ``F`` (a measured force); ``Y`` (nt, ny) scratch."""
-    hermite(Th, Yh, Fh, npts, T, Y)
+    interpolate(Th, Yh, Ch, npts, T, Y)
     s = 0.0
     for m in range(T.shape[0]):
         d = vertical_grf(P, W, Y[m]) - F[m]

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from wobblingmass.dynamics.forces import FASTMATH
-from wobblingmass.dynamics.integrator import hermite
+from wobblingmass.dynamics.integrator import interpolate
 from wobblingmass.dynamics.signals import compute_signals
 
 
@@ -53,7 +53,7 @@ def reduce_samples(
     W,
     Th,
     Yh,
-    Fh,
+    Ch,
     npts,
     T,
     seg_end,
@@ -102,7 +102,7 @@ def reduce_samples(
     res_absmax = -1.0
     ke = 0.0
     finite = True
-    hermite(Th, Yh, Fh, npts, T, Y)
+    interpolate(Th, Yh, Ch, npts, T, Y)
     for m in range(nt):
         y1 = Y[m : m + 1]
         compute_signals(P, W, T[m : m + 1], y1, S1, seg_end, acc, ext, accelerations)

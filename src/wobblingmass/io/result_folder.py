@@ -125,7 +125,7 @@ def read_run(folder: str | Path, model: Model | str | Path | None = None):
         wall_time_s=float(s.get("wall_time_s", 0.0)),
         method=str(s.get("method", SolverStats.__dataclass_fields__["method"].default)),
     )
-    run = EngineRun(compiled=compiled, dense=DenseOutput(T, Y, Ydot), stats=stats)
+    run = EngineRun(compiled=compiled, dense=DenseOutput.from_points(T, Y, Ydot), stats=stats)
     # the CSV's 10 significant digits recover the interval that made the samples
     interval = float(f"{np.median(np.diff(T)):.10g}")
     result = build_result(run, interval, W)
