@@ -164,6 +164,25 @@ def test_assignments_leave_nan_values_at_the_base(benchmark_model):
     assert np.isfinite(list(out.values())).all()
 
 
+def test_assignments_chain_on_each_others_values_and_leave_the_base_untouched(benchmark_model):
+    """Each parameter acts on the values the earlier ones set (a mass ratio first, then a
+    frequency of the new mass), on a copy-on-write view of the model's shared data."""
+    m = benchmark_model
+    before = m.to_dict()
+    params = parse_parameters(["frequency.shank", "mass_ratio.all", "stiffness.thigh"])
+    out = assignments(m, params, [16.0, 1.1, 0.5])
+    assert m._plain() == before  # the shared plain data was not written
+    assert assignments(m, params, [16.0, 1.1, 0.5]) == out  # the same again
+    new = m.with_values(out)
+    assert natural_frequency(new, "shank") == pytest.approx(16.0, rel=1e-12)
+    shank, thigh = (m.spec.segments[s] for s in ("shank", "thigh"))
+    ratio = 1.1 * shank.bone.mass / shank.soft.mass
+    total = shank.bone.mass + shank.soft.mass
+    assert new.get("segments.shank.soft.mass") == pytest.approx(total / (1 + ratio), rel=1e-12)
+    k1 = thigh.soft.connections["hip"].k1
+    assert new.get("segments.thigh.soft.connections.hip.k1") == pytest.approx(0.5 * k1)
+
+
 def test_one_value_shared_by_listed_segments(benchmark_model):
     """``frequency.shank,thigh``: both segments at that frequency, the trunk untouched; a
     list whose base values differ is refused as ``frequency.all`` is."""

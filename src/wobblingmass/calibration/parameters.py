@@ -105,7 +105,6 @@ re-validated (a negative stiffness or mass is a one-line ``ModelError``).
 
 from __future__ import annotations
 
-import copy
 import fnmatch
 import math
 import re
@@ -115,6 +114,7 @@ from typing import Any, Literal
 
 from wobblingmass.errors import ModelError
 from wobblingmass.model import Model, resolve_paths
+from wobblingmass.model.model import set_copied
 
 Kind = Literal["path", "scale", "mass_ratio", "stiffness", "frequency", "damping_ratio"]
 
@@ -382,7 +382,8 @@ class Parameter:
 
 
 def _data(model: Model) -> dict[str, Any]:
-    return model.to_dict()
+    """The model's plain data, shared (computed once per Model): read it, never change it."""
+    return model._plain()
 
 
 def _path_values(p: Parameter, data: dict[str, Any], src: str) -> dict[str, float]:
@@ -499,13 +500,11 @@ def _mass_ratio(
     return out
 
 
-def _put(data: dict[str, Any], values: Mapping[str, float]) -> None:
+def _put(data: dict[str, Any], values: Mapping[str, float], copied: set[int]) -> None:
+    """Set the values in ``data``, copying each table on a path first (``copied``: the
+    tables already copied), so the model's shared plain data is never changed."""
     for path, v in values.items():
-        node = data
-        parts = path.split(".")
-        for key in parts[:-1]:
-            node = node[key]
-        node[parts[-1]] = float(v)
+        set_copied(data, path.split("."), float(v), copied)
 
 
 # ---------------------------------------------------------------------------
@@ -597,14 +596,15 @@ def assignments(
                 model.source,
                 [f"{len(vals)} values for {len(params)} parameters: expected one each"],
             )
-    data = copy.deepcopy(_data(model))
+    data = dict(_data(model))
+    copied = {id(data)}
     out: dict[str, float] = {}
     order = sorted(range(len(params)), key=lambda i: _ORDER[params[i].kind])
     for i in order:
         v = float(vals[i])
         if not math.isnan(v):
             step = params[i]._assign(data, model.source, v)
-            _put(data, step)
+            _put(data, step, copied)
             out.update(step)
     return out
 

@@ -224,6 +224,11 @@ class Model:
             self, ("paths", path), lambda: resolve_paths(self._plain(), path, self.source)
         )
 
+    def _paths_of(self, paths: tuple[str, ...]) -> tuple[list[list[str]], ...]:
+        """``_paths`` of each of ``paths``, in one lookup (a batch sets the same paths
+        on one base model many times)."""
+        return _DERIVED.get(self, ("paths of", paths), lambda: tuple(map(self._paths, paths)))
+
     def get(self, path: str) -> float:
         """The numeric value at a dotted path, e.g. ``segments.shank.soft.mass``."""
         matches = self._paths(path)
@@ -241,15 +246,17 @@ class Model:
         """
         data = dict(self._plain())
         copied = {id(data)}
-        for path, value in values.items():
-            for parts in self._paths(path):
+        keys = tuple(values)
+        for path, matches in zip(keys, self._paths_of(keys), strict=True):
+            value = values[path]
+            for parts in matches:
                 old = _get(data, parts)
                 if not isinstance(old, int | float) or isinstance(old, bool):
                     raise ModelError(
                         self.source,
                         [f"{'.'.join(parts)} = {old!r}: not a number, cannot be set to {value!r}"],
                     )
-                _set_copied(data, parts, float(value), copied)
+                set_copied(data, parts, float(value), copied)
         model = Model.from_dict(data, self.source)
         return Model(spec=model.spec, source=self.source, rigid=self.rigid)
 
@@ -410,7 +417,7 @@ def _set(data: Any, parts: list[str], value: Any) -> None:
     _get(data, parts[:-1])[parts[-1]] = value
 
 
-def _set_copied(data: dict, parts: list[str], value: Any, copied: set[int]) -> None:
+def set_copied(data: dict, parts: list[str], value: Any, copied: set[int]) -> None:
     """``_set`` on a tree that shares its tables with another: each table on the path
     not yet in ``copied`` (by id) is copied first, so the other tree is never changed."""
     node = data
