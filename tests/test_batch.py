@@ -81,3 +81,24 @@ def test_many_models_and_variants():
     assert rig[0].summary["rigid"] == ["shank", "thigh", "trunk"]
     with pytest.raises(wm.ModelError, match="2 models and 1 parameter sets"):
         wm.simulate_many(models, [{}])
+
+
+def test_tasks_carry_only_their_models_and_share_one_copy_per_process():
+    """A task pickles the models its items run (not every model of the batch); in the
+    process that unpickles them, the tasks of one batch share one object per model, so
+    what a model caches (its plain data, resolved paths) is computed once there."""
+    import pickle
+
+    from wobblingmass.batch import _chunks, _shared_models
+
+    a, b = wm.load_builtin(), wm.load_builtin("liu-nigg-2000")
+    pairs = [(0, 0, {}), (1, 0, {}), (2, 1, {}), (3, 1, {})]
+    kw = dict(rigid=None, options=None, output_interval=1e-3, keep="summary", chunk_size=2)
+    first, second = (pickle.loads(pickle.dumps(c)) for c in _chunks((a, b), pairs, **kw))
+    assert [m.name for m in first.models] == [a.name] and [i[1] for i in first.items] == [0, 0]
+    assert [m.name for m in second.models] == [b.name] and [i[1] for i in second.items] == [0, 0]
+    again = pickle.loads(pickle.dumps(next(_chunks((a, b), pairs, **kw))))  # another batch
+    one = _shared_models(first)[0]
+    assert _shared_models(pickle.loads(pickle.dumps(first)))[0] is one  # same batch: shared
+    assert _shared_models(again)[0] is not one  # another batch: its own copy
+    assert one.spec == a.spec

@@ -81,8 +81,11 @@ def _wait_for_records(folder: Path, proc: subprocess.Popen, k: int, timeout: flo
 SOBOL = [
     "sensitivity", "sobol", "benchmark",
     "--param", "contacts.*.a=2.7e10:4.1e10", "--param", "stiffness.all=0.8:1.2",
-    "-n", "64", "--duration", "0.03", "--no-progress", "--no-plot",
+    "-n", "256", "--duration", "0.03", "--no-progress", "--no-plot",
 ]  # fmt: skip
+#: its landings, n (D + 2): long enough (about a second) to be killed part-way, past
+#: the first writes of its outcomes (a sweep writes at most every 0.05-5 s)
+N_SOBOL = 256 * 4
 
 
 @pytest.mark.slow
@@ -110,14 +113,14 @@ def test_kill_9_leaves_no_orphans_and_resume_is_byte_identical(tmp_path):
         if proc.poll() is None:
             proc.kill()
     before = _log_indices(killed)
-    assert 30 <= len(before) < 256 and len(set(before)) == len(before)
+    assert 30 <= len(before) < N_SOBOL and len(set(before)) == len(before)
     # the next run in the folder: resumes, takes over the dead run's lock with a note
     r = subprocess.run([sys.executable, "-m", "wobblingmass", *args, "--out", str(killed),
                         "--resume"], capture_output=True, text=True, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert f"taking over the lock left by PID {proc.pid}" in r.stderr
     idx = _log_indices(killed)
-    assert sorted(idx) == list(range(256))  # nothing lost, nothing repeated
+    assert sorted(idx) == list(range(N_SOBOL))  # nothing lost, nothing repeated
     r = subprocess.run([sys.executable, "-m", "wobblingmass", *args, "--out", str(fresh)],
                        capture_output=True, text=True, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr
@@ -218,7 +221,7 @@ def test_two_resumes_of_one_study_never_duplicate(tmp_path):
     loser = ea if a.returncode else eb
     assert ": in use by another wobblingmass run (PID " in loser and "Traceback" not in loser
     idx = _log_indices(out)
-    assert sorted(idx) == list(range(256)) and len(idx) == 256
+    assert sorted(idx) == list(range(N_SOBOL)) and len(idx) == N_SOBOL
     assert load_sweep(out).complete
 
 

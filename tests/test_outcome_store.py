@@ -11,6 +11,7 @@ import pytest
 
 import wobblingmass as wm
 from wobblingmass.analysis import sensitivity as sa
+from wobblingmass.analysis import sweep
 from wobblingmass.analysis.metrics import flat_metrics
 from wobblingmass.analysis.outcome_store import (
     LEGACY_LOG,
@@ -161,6 +162,7 @@ def test_merges_during_a_run_keep_every_sample_once(full, tmp_path, monkeypatch)
 
     _, data = full
     monkeypatch.setattr(outcome_store, "MERGE_EVERY", 2)
+    monkeypatch.setattr(sweep, "WRITE_INTERVAL_S", (0.0, 0.0))  # a part per task
     seen = []
 
     def watch(done, total):  # after every task: what is on disk, merged or not
@@ -174,3 +176,28 @@ def test_merges_during_a_run_keep_every_sample_once(full, tmp_path, monkeypatch)
     idx = OutcomeStore(tmp_path / "m").indices()
     assert idx == sorted(idx) == list(range(data.n))
     assert np.array_equal(run.metric("peak_vertical_grf_N"), data.metric("peak_vertical_grf_N"))
+
+
+def test_a_sweep_writes_held_back_records_at_its_end_and_on_ctrl_c(full, tmp_path, monkeypatch):
+    """Records are written at most every WRITE_INTERVAL_S (the first task's at once), and
+    whatever is held back is written when the run ends, also by Ctrl-C."""
+    _, data = full
+    monkeypatch.setattr(sweep, "WRITE_INTERVAL_S", (3600.0, 3600.0))
+    seen = []
+
+    def watch(done, total):
+        seen.append(len(OutcomeStore(tmp_path / "w").indices()))
+
+    run = run_sweep(data.plan, tmp_path / "w", executor=SERIAL, progress=watch, chunk_size=3)
+    assert seen == [3, 3, 3, 3, 3, 3]  # only the first task's part before the end
+    assert sorted(OutcomeStore(tmp_path / "w").indices()) == list(range(data.n))
+    assert np.array_equal(run.metric("peak_vertical_grf_N"), data.metric("peak_vertical_grf_N"))
+
+    def stop(done, total):
+        if done >= 9:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SweepInterrupted) as exc:
+        run_sweep(data.plan, tmp_path / "c", executor=SERIAL, progress=stop, chunk_size=3)
+    assert exc.value.done == 9
+    assert sorted(OutcomeStore(tmp_path / "c").indices()) == list(range(9))

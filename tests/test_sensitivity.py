@@ -431,7 +431,7 @@ def test_killed_cli_sweep_resumes_without_losing_or_repeating(tmp_path):
         "contacts.*.a=2.7e10:4.1e10",
         "stiffness.all=0.8:1.2",
         "-n",
-        "64",
+        "256",
         "--duration",
         "0.03",
         "--workers",
@@ -441,7 +441,7 @@ def test_killed_cli_sweep_resumes_without_losing_or_repeating(tmp_path):
         "--no-progress",
         "--no-plot",
     ]
-    n = 64 * 4
+    n = 256 * 4  # about a second: killed past the first writes (every 0.05-5 s)
     proc = subprocess.Popen(
         [sys.executable, "-m", "wobblingmass", *args],
         stdout=subprocess.DEVNULL,

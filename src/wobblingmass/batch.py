@@ -7,6 +7,9 @@ but loads the compiled engine only once.  Results come back in input order.
 
 from __future__ import annotations
 
+import threading
+import uuid
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,6 +76,38 @@ class _Chunk:
     items: tuple[tuple[int, int, dict[str, float]], ...]  # (index, model index, values)
     record_all: bool = False  # record any exception of a run, not only wobblingmass errors
     metrics: tuple[str, ...] | None = None  # the outcomes needed (None: all)
+    model_keys: tuple[str, ...] = ()  # one per model: the same model in every task of a batch
+
+
+#: the base models of a process's recent tasks, by their batch's key for them (see
+#: :func:`_shared_models`)
+_BASES: OrderedDict[str, Model] = OrderedDict()
+_BASES_SIZE = 16
+_BASES_LOCK = threading.Lock()
+
+
+def _shared_models(chunk: _Chunk) -> tuple[Model, ...]:
+    """The chunk's models, one object per batch model in this process.
+
+    A task arrives pickled, so each brings its own copy of the base model; the first
+    copy of a batch's model is kept and used for the later tasks, whose derived data
+    (its plain data, the resolved parameter paths, compiled parts) it has cached
+    already.  Models are immutable, so sharing one is safe.
+    """
+    if not chunk.model_keys:
+        return chunk.models
+    out = []
+    with _BASES_LOCK:
+        for key, model in zip(chunk.model_keys, chunk.models, strict=True):
+            kept = _BASES.get(key)
+            if kept is None:
+                _BASES[key] = kept = model
+                while len(_BASES) > _BASES_SIZE:
+                    _BASES.popitem(last=False)
+            else:
+                _BASES.move_to_end(key)
+            out.append(kept)
+    return tuple(out)
 
 
 def run_one(
@@ -113,10 +148,11 @@ def run_one(
 
 def _run_chunk(chunk: _Chunk) -> list[Outcome]:
     out = []
+    models = _shared_models(chunk)
     for index, mi, values in chunk.items:
         try:
             o = run_one(
-                chunk.models[mi],
+                models[mi],
                 values,
                 rigid=chunk.rigid,
                 options=chunk.options,
@@ -154,18 +190,24 @@ def _chunks(
     record_all: bool = False,
     metrics: Sequence[str] | None = None,
 ) -> Iterator[_Chunk]:
-    """The tasks: ``chunk_size`` (index, model index, values) items each."""
+    """The tasks: ``chunk_size`` (index, model index, values) items each, each with the
+    models its items run (and their keys, the same in every task of this batch)."""
     rigid_arg = rigid if rigid is None or isinstance(rigid, str) else tuple(rigid)
+    batch = uuid.uuid4().hex
     for k in range(0, len(pairs), chunk_size):
+        items = pairs[k : k + chunk_size]
+        used = sorted({mi for _, mi, _ in items})
+        local = {mi: j for j, mi in enumerate(used)}
         yield _Chunk(
-            models,
+            tuple(models[mi] for mi in used),
             rigid_arg,
             options,
             output_interval,
             keep == "result",
-            tuple(pairs[k : k + chunk_size]),
+            tuple((index, local[mi], values) for index, mi, values in items),
             record_all,
             None if metrics is None else tuple(str(m) for m in metrics),
+            tuple(f"{batch}:{mi}" for mi in used),
         )
 
 

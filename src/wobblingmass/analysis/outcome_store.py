@@ -1,4 +1,4 @@
-"""The outcome file of a sweep: Parquet, one row group per finished task, written atomically.
+"""The outcome file of a sweep: Parquet, one row group per write, each written atomically.
 
 A sweep folder keeps its outcomes in two places:
 
@@ -17,9 +17,11 @@ A sweep folder keeps its outcomes in two places:
     (``index`` joins the two).  Read it in one line with pandas, polars or
     DuckDB (see the README).
 ``outcomes.parts/part-NNNNNNNN.parquet``
-    While a sweep runs, every finished task's records become one part file
-    (one row group), written to a temporary file, ``fsync``'d and renamed into
-    place, so a part is either whole or absent whatever kills the process.
+    While a sweep runs, the records of the tasks finished since the last write
+    become one part file (one row group; the sweep decides when to write, see
+    :class:`wobblingmass.analysis.sweep._Log`), written to a temporary file,
+    ``fsync``'d and renamed into place, so a part is either whole or absent
+    whatever kills the process.
     When a run ends (finished, Ctrl-C or an error) and every
     :data:`MERGE_EVERY` parts, the parts are merged into ``outcomes.parquet``
     (again a temporary file and a rename, row groups of up to

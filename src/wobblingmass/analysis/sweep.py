@@ -12,10 +12,12 @@ row of parameter values per sample) run by :func:`run_sweep` on any executor
     parameter at the base model's value (the one-at-a-time design).
 ``outcomes.parquet`` (and ``outcomes.parts/`` while it runs)
     One row per finished sample: ``index``, ``ok``, ``error`` and one column
-    per metric (:mod:`wobblingmass.analysis.outcome_store`).  Each finished
-    task's records are one part file written atomically (with Ctrl-C held
-    back until it is done), so a killed process never leaves half a record;
-    the parts are merged into ``outcomes.parquet`` when the run ends.  In
+    per metric (:mod:`wobblingmass.analysis.outcome_store`).  The finished
+    tasks' records are written as part files, each atomically (with Ctrl-C held
+    back until it is done), so a killed process never leaves half a record; a
+    part is written at most every fraction of a second to seconds (see
+    :class:`_Log`), at the end, on Ctrl-C and on an error, and the parts are
+    merged into ``outcomes.parquet`` when the run ends.  In
     memory a record is ``{"index": i, "ok": true, "values": {...}, "metrics":
     {...}}`` or ``{"index": i, "ok": false, "values": {...}, "error": "one
     line"}``.  Folders of older versions (``outcomes.jsonl``) load and resume.
@@ -557,18 +559,50 @@ def _read_samples(folder: Path, stored: Mapping[str, Any]) -> tuple[np.ndarray, 
     return X, names
 
 
+#: a running sweep spends at most this share of its time writing outcomes: after a write
+#: that took d seconds, the next waits WRITE_SHARE^-1 d (within WRITE_INTERVAL_S)
+WRITE_SHARE = 0.05
+WRITE_INTERVAL_S = (0.05, 5.0)
+
+
 class _Log:
-    """The outcome store of a running sweep: one atomic part per finished task."""
+    """The outcome store of a running sweep: the finished tasks' records, one atomic part
+    per write.
+
+    A part costs a few milliseconds (two fsyncs, the Parquet encoding, a merge every
+    :data:`~wobblingmass.analysis.outcome_store.MERGE_EVERY` parts), as much as a
+    dozen landings, and the parent that writes it shares the cores with the workers.
+    So records are written when the last write is ``d / WRITE_SHARE`` seconds ago
+    (``d``: its duration, clamped to :data:`WRITE_INTERVAL_S`), and always at the end,
+    on Ctrl-C or an error (:meth:`close`).  A ``kill -9`` loses at most that interval's
+    finished records, which a resumed sweep runs again; nothing written is lost.
+    """
 
     def __init__(self, folder: Path):
         self.store = OutcomeStore(folder)
+        self._pending: list[Mapping[str, Any]] = []
+        self._due = 0.0  # time.monotonic() of the next write
 
     def append(self, records: Sequence[Mapping[str, Any]]) -> None:
+        self._pending.extend(records)
+        if time.monotonic() >= self._due:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the records held back, as one part."""
+        start = time.monotonic()
         with _sigint_held():
-            self.store.append(records)
+            self.store.append(self._pending)
+            self._pending = []
+        took = time.monotonic() - start
+        lo, hi = WRITE_INTERVAL_S
+        self._due = time.monotonic() + min(hi, max(lo, took / WRITE_SHARE))
 
     def close(self) -> None:
-        self.store.merge()  # atomic; parts left by an interrupted merge are recognised
+        try:
+            self.flush()
+        finally:
+            self.store.merge()  # atomic; parts left by an interrupted merge are recognised
 
 
 @contextlib.contextmanager
