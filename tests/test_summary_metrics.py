@@ -137,3 +137,33 @@ def test_a_sweep_restricted_to_metrics_stores_them_and_keeps_old_identities(tmp_
     np.testing.assert_array_equal(
         again.metric("peak_vertical_grf_N"), data.metric("peak_vertical_grf_N")
     )
+
+
+def test_the_grf_only_samples_are_the_contact_forces_summed_and_catch_non_finite_ones():
+    """``peaks.sample_grf`` (no states kept) equals ``contact_samples``' forces summed over
+    the contacts exactly, and names the first sample whose force is not finite."""
+    from wobblingmass.dynamics.eom import make_work
+    from wobblingmass.dynamics.peaks import sample_contacts, sample_grf
+    from wobblingmass.simulate import compiled_for, output_times, run_engine
+
+    m = MODELS["two-leg"]()
+    cm = compiled_for(m)
+    W = make_work(cm.packed)
+    d = run_engine(cm, None, W).dense
+    T = output_times(0.03, 1e-4)
+    nk = len(cm.contact_names)
+
+    def both(y):
+        Y, CF, CP = np.empty((T.size, cm.ny)), np.empty((T.size, nk, 2)), np.empty((T.size, nk, 2))
+        sample_contacts(cm.packed, W, d.t, y, d.coef, d.t.size, T, Y, CF, CP)
+        fy = np.empty(T.size)
+        fx, bad = sample_grf(cm.packed, W, d.t, y, d.coef, d.t.size, T, np.empty(cm.ny), fy)
+        return CF.sum(axis=1), fy, fx, bad
+
+    total, fy, fx, bad = both(d.y)
+    assert bad == -1 and np.array_equal(fy, total[:, 1]) and fx == np.abs(total[:, 0]).max()
+    y = d.y.copy()
+    y[d.t.size // 2 :, cm.nq] = np.nan  # a velocity from the middle step on
+    total, fy, fx, bad = both(y)
+    first = int(np.argmax(~np.isfinite(total).all(axis=1)))
+    assert 0 < first and bad == first

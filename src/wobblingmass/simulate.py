@@ -95,8 +95,14 @@ def run_engine(
     compiled: CompiledModel,
     options: SolverOptions | None = None,
     work: Work | None = None,
+    *,
+    own: bool = True,
 ) -> EngineRun:
-    """Integrate a compiled model over its scenario's duration; raise on failure."""
+    """Integrate a compiled model over its scenario's duration; raise on failure.
+
+    ``own=False``: the run's dense output views this thread's step storage instead of
+    copying it, so it is valid only until the thread's next run (the summary-only
+    path, which reduces it at once)."""
     opt = options or SolverOptions()
     _ensure_loaded()
     P = compiled.packed
@@ -119,11 +125,9 @@ def run_engine(
         raise SimulationError(compiled.model.name, out.t_reached, reason)
     npts = out.n_points
     counters = out.counters
-    coef = history.coef[:npts].copy()
-    coef[-1] = 0.0  # no step starts at the last point
-    dense = DenseOutput(
-        history.t[:npts].copy(), history.y[:npts].copy(), history.ydot[:npts].copy(), coef
-    )
+    history.coef[npts - 1] = 0.0  # no step starts at the last point
+    parts = (history.t[:npts], history.y[:npts], history.ydot[:npts], history.coef[:npts])
+    dense = DenseOutput(*(a.copy() for a in parts) if own else parts)
     stats = SolverStats(
         steps=int(counters[Counter.STEPS]),
         rejected=int(counters[Counter.REJECTED]),
@@ -342,11 +346,19 @@ def summarise(
 
 
 def _grf_reductions(compiled, d: DenseOutput, T: np.ndarray, W: Work):
-    """The reductions of a ground-reaction-force-only summary: contact forces at ``T``."""
+    """The reductions of a ground-reaction-force-only summary: the total GRF at ``T``
+    (compiled: ``dynamics.peaks.sample_grf``, the contact forces of
+    :func:`contact_samples` summed, without the states); raises if it is non-finite."""
+    from wobblingmass.dynamics.peaks import sample_grf
     from wobblingmass.dynamics.summary import grf_only
 
-    total = contact_samples(compiled, d, T, W)[1].sum(axis=1)
-    return grf_only(np.ascontiguousarray(total[:, 1]), np.abs(total[:, 0]).max())
+    fy = np.empty(T.size)
+    fx_absmax, bad = sample_grf(
+        compiled.packed, W, d.t, d.y, d.coef, d.t.size, T, np.empty(compiled.ny), fy
+    )
+    if bad >= 0:
+        raise SimulationError(compiled.model.name, float(T[bad]), "derived signals are non-finite")
+    return grf_only(fy, fx_absmax)
 
 
 def _spanning(d: DenseOutput) -> DenseOutput:
@@ -417,7 +429,7 @@ def simulate_summary(
     m = prepare(model, rigid=rigid, duration=duration)
     compiled = compiled_for(m)
     work = make_work(compiled.packed)
-    run = run_engine(compiled, options, work)
+    run = run_engine(compiled, options, work, own=False)  # reduced at once, then dropped
     return summarise(run, output_interval, work, grf_data, metrics)
 
 

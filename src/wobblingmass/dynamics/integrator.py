@@ -720,21 +720,34 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
     return 0, npts, t
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
-def interpolate(Th, Yh, Ch, npts, tq, out):
-    """Evaluate the dense output at the sorted times ``tq`` into ``out`` (len(tq), ny).
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def dense_step(Th, npts, t, k):
+    """The step of the dense output that holds time ``t``, searched forward from step
+    ``k`` (times asked in increasing order)."""
+    while k < npts - 2 and Th[k + 1] < t:
+        k += 1
+    return k
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def dense_value(Th, Yh, Ch, k, t, out, n):
+    """Components ``0..n-1`` of the dense output at time ``t`` in step ``k``, into ``out``.
 
     ``Ch`` (npts, 3, ny): row k is the step from ``Th[k]`` as a cubic in
     ``theta = (t - Th[k]) / h`` (see :class:`History`)."""
+    th = (t - Th[k]) / (Th[k + 1] - Th[k])
+    for i in range(n):
+        out[i] = Yh[k, i] + th * (Ch[k, 0, i] + th * (Ch[k, 1, i] + th * Ch[k, 2, i]))
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def interpolate(Th, Yh, Ch, npts, tq, out):
+    """Evaluate the dense output at the sorted times ``tq`` into ``out`` (len(tq), ny)."""
     ny = Yh.shape[1]
     k = 0
     for m in range(tq.shape[0]):
-        t = tq[m]
-        while k < npts - 2 and Th[k + 1] < t:
-            k += 1
-        th = (t - Th[k]) / (Th[k + 1] - Th[k])
-        for i in range(ny):
-            out[m, i] = Yh[k, i] + th * (Ch[k, 0, i] + th * (Ch[k, 1, i] + th * Ch[k, 2, i]))
+        k = dense_step(Th, npts, tq[m], k)
+        dense_value(Th, Yh, Ch, k, tq[m], out[m], ny)
 
 
 def hermite_coefficients(t: np.ndarray, y: np.ndarray, ydot: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from numba import njit
 
 from wobblingmass.dynamics.eom import contact_links_end, eval_contact, kinematics_upto
 from wobblingmass.dynamics.forces import FASTMATH
-from wobblingmass.dynamics.integrator import interpolate
+from wobblingmass.dynamics.integrator import dense_step, dense_value, interpolate
 
 #: the golden-section search stops when its bracket is this short (s)
 PEAK_TIME_TOLERANCE = 1e-12
@@ -55,6 +55,41 @@ def sample_contacts(P, W, Th, Yh, Ch, npts, T, Y, CF, CP):
             if not (math.isfinite(r[7]) and math.isfinite(r[8])):
                 ok = False
     return ok
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def sample_grf(P, W, Th, Yh, Ch, npts, T, y, fy):
+    """The total vertical GRF ``fy`` (N) at the sorted times ``T``, and the largest
+    magnitude of the total horizontal GRF there (N): :func:`sample_contacts`' forces,
+    summed over the contacts in the same order, without keeping the states or each
+    contact's force (``y`` (ny,): scratch for one state).
+
+    Returns ``(fx_absmax, bad)``: ``bad`` is the first sample whose force is not
+    finite, or -1.
+    """
+    nq = W.Q.shape[0]
+    nl = contact_links_end(P)
+    fx_absmax = 0.0
+    bad = -1
+    k = 0
+    for m in range(T.shape[0]):
+        k = dense_step(Th, npts, T[m], k)
+        dense_value(Th, Yh, Ch, k, T[m], y, 2 * nq)  # positions and velocities
+        v = y[nq : 2 * nq]
+        kinematics_upto(P, y[:nq], v, W, nl)
+        sx = 0.0
+        sy = 0.0
+        for c in range(P.cont_link.shape[0]):
+            r = eval_contact(P, W, v, c)
+            sx += r[7]
+            sy += r[8]
+        fy[m] = sy
+        if not (math.isfinite(sx) and math.isfinite(sy)):
+            if bad < 0:
+                bad = m
+        elif abs(sx) > fx_absmax:
+            fx_absmax = abs(sx)
+    return fx_absmax, bad
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
