@@ -188,7 +188,7 @@ def compile_model(model: Model) -> CompiledModel:
     inertia: list[float] = []
     com: list[np.ndarray] = []
     jvec: list[np.ndarray] = []
-    anchor_pt: dict[str, np.ndarray] = {}  # body -> anchor in its own frame
+    anchor_pt: dict[str, tuple[float, float]] = {}  # body -> anchor in its own frame
     tree_q0: list[int] = []
     tree_nq: list[int] = []
     tree_body: list[int] = []
@@ -202,8 +202,8 @@ def compile_model(model: Model) -> CompiledModel:
             seg = sp.segments[sname]
             par = tree.parent[sname]
             if par is None:
-                anc = np.zeros(2)
-                jv = np.zeros(2)
+                anc = _ORIGIN
+                jv = _ORIGIN
             else:
                 joint = sp.joints[tree.joint[sname]]
                 p_pt, c_pt = (
@@ -211,8 +211,8 @@ def compile_model(model: Model) -> CompiledModel:
                     if joint.distal == par
                     else (joint.proximal_point, joint.distal_point)
                 )
-                anc = np.array(seg.points[c_pt], dtype=float)
-                jv = np.array(sp.segments[par].points[p_pt], dtype=float) - anchor_pt[par]
+                anc = _sub(seg.points[c_pt], _ORIGIN)
+                jv = _sub(sp.segments[par].points[p_pt], anchor_pt[par])
             anchor_pt[sname] = anc
             index[sname] = len(link_names)
             link_names.append(sname)
@@ -221,7 +221,7 @@ def compile_model(model: Model) -> CompiledModel:
             qa.append(q + 2 + k)
             mass.append(seg.bone.mass)
             inertia.append(seg.bone.inertia)
-            com.append(np.array(seg.bone.com, dtype=float) - anc)
+            com.append(_sub(seg.bone.com, anc))
             jvec.append(jv)
         q += 2 + len(tree.order)
     n_seg = len(link_names)
@@ -237,9 +237,9 @@ def compile_model(model: Model) -> CompiledModel:
         qa.append(q + 2)
         mass.append(m)
         inertia.append(inertia_)
-        com.append(np.zeros(2))
-        jvec.append(np.zeros(2))
-        anchor_pt[name] = np.zeros(2)
+        com.append(_ORIGIN)
+        jvec.append(_ORIGIN)
+        anchor_pt[name] = _ORIGIN
         q += 3
 
     for sname in topo.soft_bodies:
@@ -261,15 +261,13 @@ def compile_model(model: Model) -> CompiledModel:
         if parent[i] >= 0:
             msub[parent[i]] += msub[i]
 
-    def offset(ref) -> np.ndarray:
-        return np.array(ref.offset, dtype=float) - anchor_pt[ref.body]
+    def offset(ref) -> tuple[float, float]:
+        return _sub(ref.offset, anchor_pt[ref.body])
 
     # ---- soft bodies on their bones
     soft_link = [lindex[s + SOFT_SUFFIX] for s in topo.soft_bodies]
     soft_bone = [lindex[s] for s in topo.soft_bodies]
-    soft_rest = [
-        np.array(sp.segments[s].soft.com, dtype=float) - anchor_pt[s] for s in topo.soft_bodies
-    ]
+    soft_rest = [_sub(sp.segments[s].soft.com, anchor_pt[s]) for s in topo.soft_bodies]
 
     # ---- connections and contacts
     conns = topo.connections
@@ -434,14 +432,15 @@ def compile_model(model: Model) -> CompiledModel:
     seg_end = np.zeros((n_seg, 2))
     for i, sname in enumerate(link_names[:n_seg]):
         seg = sp.segments[sname]
+        anc = anchor_pt[sname]
         if "top" in seg.points:
-            far = np.array(seg.points["top"], dtype=float)
+            far = _sub(seg.points["top"], anc)
         else:
-            pts = [np.array(p, dtype=float) for p in seg.points.values()] or [np.zeros(2)]
-            far = max(pts, key=lambda p: float(np.hypot(*(p - anchor_pt[sname]))))
-            if float(np.hypot(*(far - anchor_pt[sname]))) == 0.0:
-                far = anchor_pt[sname] + np.array([seg.length, 0.0])
-        seg_end[i] = far - anchor_pt[sname]
+            rel = [_sub(p, anc) for p in seg.points.values()] or [_ORIGIN]
+            far = max(rel, key=lambda d: float(np.hypot(d[0], d[1])))
+            if float(np.hypot(far[0], far[1])) == 0.0:
+                far = (seg.length, 0.0)
+        seg_end[i] = far
 
     t_end = float(sc.duration)
     bps = tuple(sorted(b for b in breakpoints if 0.0 < b < t_end))
@@ -460,6 +459,14 @@ def compile_model(model: Model) -> CompiledModel:
         seg_end=seg_end,
         seg_anchor=np.array([anchor_pt[s] for s in link_names[:n_seg]]).reshape(n_seg, 2),
     )
+
+
+_ORIGIN = (0.0, 0.0)
+
+
+def _sub(a, b) -> tuple[float, float]:
+    """``a - b`` for two points (the compiler's 2-vectors are tuples until packed)."""
+    return (float(a[0]) - b[0], float(a[1]) - b[1])
 
 
 def _mass_matrix_zeros(parent, qx, qa, n_seg) -> np.ndarray:
