@@ -6,7 +6,8 @@
 
 Reports, on the benchmark model: one right-hand-side evaluation; one 0.1 s
 landing (wobbling and all-rigid) at default accuracy, median and spread after a
-warm-up; the accuracy of each tolerance setting against the tightest one (peak
+warm-up; the accuracy of each tolerance setting against the tightest one, on the
+benchmark and the two-leg landing, wobbling and all rigid (peak
 vertical GRF in %, largest difference of each GRF component over the run in BW);
 batch throughput on all cores; and the command line's wall time with the
 compiled-code cache warm and cold.  Writes a Markdown table to stdout and the
@@ -160,10 +161,19 @@ def scaling(runs: int) -> list[dict]:
 
 
 def accuracy(settings: list[tuple[str, wm.SolverOptions]], runs: int) -> list[dict]:
+    """Each setting against the reference on the benchmark and the seven-segment two-leg
+    landing (``model new --layout two-leg``), each wobbling and all rigid."""
+    from wobblingmass.model.layouts import two_leg_model
+
     rows = []
     model = wm.load_builtin()
-    for variant, rigid in (("wobbling", None), ("all rigid", "all")):
-        m = model.rigidify(rigid) if rigid else model
+    two_leg = two_leg_model(85, 1.8, "male")
+    for variant, m in (
+        ("wobbling", model),
+        ("all rigid", model.rigidify("all")),
+        ("two-leg", two_leg),
+        ("two-leg, all rigid", two_leg.rigidify("all")),
+    ):
         ref = wm.simulate(m, options=REFERENCE_OPTIONS)
         bw = ref.body_weight_N
         ref_time = timed(lambda m=m: wm.simulate(m, options=REFERENCE_OPTIONS), max(3, runs // 5))
