@@ -76,6 +76,31 @@ elif what == "scaling":
         r = wm.simulate(mm)
         out[name] = {"engine_ms": med(lambda: run_engine(cm, None, W), 20), "steps": r.solver.steps,
                      "jacobians": r.solver.jacobians, "nq": cm.nq}
+elif what == "sweep":
+    # the per-landing parts of a sweep: the parent's assignments, a worker's model and task
+    import pickle
+    from wobblingmass.analysis.sweep import SweepPlan
+    from wobblingmass.batch import _chunks, _run_chunk
+    G = ("peak_vertical_grf_N",)
+    bounds = {"mass_ratio.all": (0.8, 1.2), "stiffness.all": (0.8, 1.2),
+              "contacts.*.a": (2.72e10, 4.08e10)}
+    rng = np.random.default_rng(0)
+    X = np.column_stack([rng.uniform(a, b, 800) for a, b in bounds.values()])
+    plan = SweepPlan(method="ab", model=m, parameters=tuple(bounds), samples=X, metrics=G)
+    k = iter(range(10**9))
+    out["assignments_ms"] = med(lambda: plan.assignments(next(k) % 800), 400)
+    sets = [plan.assignments(i) for i in range(800)]
+    out["with_values_ms"] = med(lambda: m.with_values(sets[next(k) % 800]), 400)
+    models = [m.with_values(v) for v in sets[:200]]
+    out["compile_ms"] = med(lambda: compile_model(models[next(k) % 200]), 199)
+    try:  # the worker's task as it arrives (pickled), per landing
+        tasks = [pickle.dumps(c) for c in _chunks((m,), [(i, 0, v) for i, v in enumerate(sets)],
+                 rigid=None, options=None, output_interval=1e-4, keep="summary",
+                 chunk_size=16, metrics=G)]
+        out["task_per_landing_ms"] = med(
+            lambda: _run_chunk(pickle.loads(tasks[next(k) % len(tasks)])), 49) / 16
+    except TypeError:  # before metrics= existed
+        out["task_per_landing_ms"] = float("nan")
 elif what == "batch":
     rng = np.random.default_rng(0)
     n = int(sys.argv[3])
@@ -128,11 +153,13 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", type=int, default=1000)
     a = ap.parse_args(argv)
     trees = {"before": a.base.resolve(), "after": NEW_SRC}
-    res: dict = {k: {"single": [], "scaling": [], "batch": [], "cli": []} for k in trees}
+    res: dict = {k: {"single": [], "scaling": [], "sweep": [], "batch": [], "cli": []}
+                 for k in trees}  # fmt: skip
     for _ in range(a.rounds):
         for name, src in trees.items():
             res[name]["single"].append(probe(src, "single"))
             res[name]["scaling"].append(probe(src, "scaling"))
+            res[name]["sweep"].append(probe(src, "sweep"))
             res[name]["batch"].append(probe(src, "batch", str(a.batch)))
             res[name]["cli"].append(
                 {
@@ -158,6 +185,15 @@ def main(argv=None) -> int:
         ("summary-only landing, batch path (ms)", "single", "summary_path_ms", None),
         ("summary-only landing, GRF outcomes only (ms)", "single", "summary_grf_ms", None),
         ("load_builtin('benchmark') (ms)", "single", "load_builtin_ms", None),
+        ("sweep parent: assignments of one Sobol sample (ms)", "sweep", "assignments_ms", None),
+        ("with_values of that sample (ms)", "sweep", "with_values_ms", None),
+        ("compile_model of the new model (ms)", "sweep", "compile_ms", None),
+        (
+            "a 16-landing task of such samples, per landing (ms)",
+            "sweep",
+            "task_per_landing_ms",
+            None,
+        ),
         ("batch throughput, all cores (/s)", "batch", "per_second", None),
         ("`wobblingmass --help` (s)", "cli", "help_s", None),
         ("`wobblingmass simulate --no-plot` (s)", "cli", "simulate_no_plot_s", None),
