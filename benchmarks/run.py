@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import math
 import os
 import platform
 import subprocess
@@ -378,8 +379,12 @@ def main(argv=None) -> int:
 
     settings = [
         ("rtol 1e-3", wm.SolverOptions(rtol=1e-3)),
-        ("rtol 3e-4", wm.SolverOptions(rtol=3e-4)),
-        ("default (rtol 1e-4)", wm.SolverOptions()),
+        ("default (rtol 3e-4, force_tol 1e-3)", wm.SolverOptions()),
+        ("rtol 1e-4", wm.SolverOptions(rtol=1e-4)),
+        (
+            "rtol 1e-4, forces unchecked (the default before)",
+            wm.SolverOptions(rtol=1e-4, force_tol=math.inf),
+        ),
         ("rtol 1e-5", wm.SolverOptions(rtol=1e-5)),
         ("rtol 1e-6, atol 1e-8", wm.SolverOptions(rtol=1e-6, atol=1e-8)),
         (

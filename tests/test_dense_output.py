@@ -57,3 +57,30 @@ def test_grf_between_steps_is_as_accurate_as_at_the_steps(rigid):
     r = wm.simulate(m)
     d = np.abs(r.grf - ref.grf).max(axis=0) / r.body_weight_N
     assert d[0] < 0.005 and d[1] < 0.005
+
+
+def test_the_contact_forces_in_the_step_control_keep_four_sticking_contacts_accurate():
+    """The two-leg landing all rigid: four contacts' friction near sticking.  With the
+    state's error alone the GRF missed the 0.01 BW bar even at rtol 1e-4 (0.0198 BW); the
+    default checks each contact's force per step too and stays well inside it."""
+    from wobblingmass.model.layouts import two_leg_model
+
+    m = two_leg_model(85, 1.8, "male").rigidify("all")
+    ref = wm.simulate(m, options=REFERENCE_OPTIONS)
+
+    def dfx(opt):
+        r = wm.simulate(m, options=opt)
+        return np.abs(r.grf - ref.grf).max(axis=0)[0] / r.body_weight_N, r.solver.steps
+
+    state_only, steps_before = dfx(wm.SolverOptions(rtol=1e-4, force_tol=float("inf")))
+    default, steps = dfx(wm.SolverOptions())
+    assert state_only > 0.01 and default < 0.005
+    assert steps < steps_before  # and in fewer steps (150 against 156)
+
+
+def test_force_tol_is_checked_and_tightened():
+    with pytest.raises(wm.ModelError, match=r"force_tol = -1: expected a number > 0 \(BW\)"):
+        wm.SolverOptions(force_tol=-1)
+    with pytest.raises(wm.ModelError, match="force_tol = True"):
+        wm.SolverOptions(force_tol=True)
+    assert wm.SolverOptions(force_tol=1e-3).tightened(10).force_tol == pytest.approx(1e-4)

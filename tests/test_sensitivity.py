@@ -432,8 +432,6 @@ def test_killed_cli_sweep_resumes_without_losing_or_repeating(tmp_path):
         "stiffness.all=0.8:1.2",
         "-n",
         "256",
-        "--duration",
-        "0.03",
         "--workers",
         "1",
         "--out",
@@ -441,7 +439,7 @@ def test_killed_cli_sweep_resumes_without_losing_or_repeating(tmp_path):
         "--no-progress",
         "--no-plot",
     ]
-    n = 256 * 4  # about a second: killed past the first writes (every 0.05-5 s)
+    n = 256 * 4  # of 0.1 s: over a second, killed past the first writes (every 0.05-5 s)
     proc = subprocess.Popen(
         [sys.executable, "-m", "wobblingmass", *args],
         stdout=subprocess.DEVNULL,

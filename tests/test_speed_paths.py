@@ -96,7 +96,7 @@ def test_integrator_interface_names_everything(benchmark_model):
         0.0,
         0.1,
         np.array(cm.breakpoints),
-        step_settings(opt, 1.0, 0.1),
+        step_settings(opt, 1.0, 0.1, cm.body_weight),
         hist,
     )
     assert out.status is Status.MAX_STEPS

@@ -25,6 +25,13 @@ class SolverOptions:
     energy_atol : float or None
         Absolute tolerance on the energy integrals (J); ``None`` means ``rtol``
         times the touchdown energy, so the energy balance closes to about ``rtol``.
+    force_tol : float
+        Tolerance on each contact's force in a step, as a fraction of the body
+        weight (1): a step is accepted only when the contact forces of its solution
+        and of its embedded lower-order solution differ by no more than this too
+        (``math.inf`` leaves the forces out).  Where the regularised friction is
+        near sticking, a contact force depends far more steeply on the velocities
+        than their own tolerance (``rtol |v| + atol``) reflects.
     max_steps : int
         Accepted steps allowed before the run fails.
     first_step, max_step, min_step : float
@@ -45,9 +52,10 @@ class SolverOptions:
         controller would grow it by less than this factor (1.0: never hold).
     """
 
-    rtol: float = 1e-4
+    rtol: float = 3e-4
     atol: float = 1e-6
     energy_atol: float | None = None
+    force_tol: float = 1e-3
     max_steps: int = 20_000
     first_step: float = 1e-5
     max_step: float = 2e-3
@@ -68,6 +76,11 @@ class SolverOptions:
         }
         if self.energy_atol is not None:
             checks["energy_atol"] = (self.energy_atol, 0.0, math.inf)
+        ft = self.force_tol
+        if not (isinstance(ft, int | float) and not isinstance(ft, bool) and ft > 0):
+            raise ModelError(  # math.inf is allowed: the forces left out of the step control
+                "SolverOptions", [f"force_tol = {ft!r}: expected a number > 0 (BW), or inf"]
+            )
         for name, (value, lo, hi) in checks.items():
             if not (isinstance(value, int | float) and math.isfinite(value) and lo < value <= hi):
                 raise ModelError(
@@ -94,6 +107,7 @@ class SolverOptions:
             rtol=self.rtol / factor,
             atol=self.atol / factor,
             energy_atol=None if self.energy_atol is None else self.energy_atol / factor,
+            force_tol=self.force_tol / factor,
             max_steps=self.max_steps * 4,
             first_step=self.first_step,
             max_step=self.max_step,

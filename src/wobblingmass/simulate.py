@@ -114,7 +114,8 @@ def run_engine(
     history = _history(opt.max_steps + 1, compiled.ny)
     bps = np.array(compiled.breakpoints, dtype=float)
     t0 = _time.perf_counter()
-    out = integrate(P, W, compiled.y0, 0.0, t_end, bps, step_settings(opt, e_atol, t_end), history)
+    settings = step_settings(opt, e_atol, t_end, compiled.body_weight)
+    out = integrate(P, W, compiled.y0, 0.0, t_end, bps, settings, history)
     wall = _time.perf_counter() - t0
     if out.status != Status.OK:
         reason = STATUS_MESSAGES.get(out.status, f"integrator status {out.status}")

@@ -28,12 +28,22 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
         "--atol", type=float, default=d.atol, help=f"absolute tolerance (default {d.atol:g})"
     )
     g.add_argument(
+        "--force-tol",
+        type=float,
+        default=d.force_tol,
+        metavar="BW",
+        help="tolerance on each contact's force in a step, in body weights; inf leaves the "
+        f"forces out of the step control (default {d.force_tol:g})",
+    )
+    g.add_argument(
         "--max-steps", type=int, default=d.max_steps, help=f"step limit (default {d.max_steps})"
     )
 
 
 def solver_options(args: argparse.Namespace) -> SolverOptions:
-    return SolverOptions(rtol=args.rtol, atol=args.atol, max_steps=args.max_steps)
+    return SolverOptions(
+        rtol=args.rtol, atol=args.atol, force_tol=args.force_tol, max_steps=args.max_steps
+    )
 
 
 def positive_float(text: str) -> float:

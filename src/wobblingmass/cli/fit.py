@@ -31,11 +31,11 @@ from wobblingmass.cli.common import (
     add_solver_arguments,
     model_from_args,
     positive_float,
+    solver_options,
 )
 from wobblingmass.errors import DataError
 from wobblingmass.io.forceplate import ForcePlateData, read_forceplate
 from wobblingmass.io.writers import atomic_write_text, write_json, write_timeseries_csv
-from wobblingmass.options import SolverOptions
 
 #: options of the text-table readers, and of the C3D reader
 _TABLE_OPTIONS = ("time_column", "vertical", "rate", "time_unit", "force_unit")
@@ -192,7 +192,11 @@ def register(sub) -> None:
     add_set_argument(p)
     add_solver_arguments(p)
     p.set_defaults(
-        func=run, rtol=FIT_SOLVER.rtol, atol=FIT_SOLVER.atol, max_steps=FIT_SOLVER.max_steps
+        func=run,
+        rtol=FIT_SOLVER.rtol,
+        atol=FIT_SOLVER.atol,
+        force_tol=FIT_SOLVER.force_tol,
+        max_steps=FIT_SOLVER.max_steps,
     )
 
 
@@ -289,7 +293,7 @@ def run(args) -> int:
         max_shift_s=args.max_shift,
         max_evaluations=args.max_evaluations,
         tolerance=args.tolerance,
-        solver=SolverOptions(rtol=args.rtol, atol=args.atol, max_steps=args.max_steps),
+        solver=solver_options(args),
         starts=args.starts,
         seed=args.seed,
         intervals=args.intervals,

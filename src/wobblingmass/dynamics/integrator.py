@@ -31,7 +31,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from wobblingmass.dynamics.eom import eval_contact, force_jacobian, link_point, rhs
+from wobblingmass.dynamics.eom import (
+    contact_links_end,
+    eval_contact,
+    force_jacobian,
+    kinematics_upto,
+    link_point,
+    rhs,
+)
 from wobblingmass.dynamics.forces import FASTMATH
 
 # --- ROS34PW2 in the classical form (alpha, Gamma, b, b_hat) -----------------
@@ -195,6 +202,9 @@ class StepSettings(NamedTuple):
     rtol : relative tolerance on every state component
     atol_q : absolute tolerance on positions and velocities
     atol_e : absolute tolerance on the energy integrals (J)
+    atol_f : tolerance on each contact's force (N): the difference between the step's
+        solution and its embedded one, at both of which the forces are evaluated
+        (``inf``: not checked)
     h0, hmax, hmin : first, largest and smallest step (s)
     max_penetration : deepest contact penetration allowed (m)
     max_jacobian_age : accepted steps a Jacobian may serve (1: a fresh one every step).
@@ -209,6 +219,7 @@ class StepSettings(NamedTuple):
     rtol: float
     atol_q: float
     atol_e: float
+    atol_f: float
     h0: float
     hmax: float
     hmin: float
@@ -265,6 +276,7 @@ class Scratch(NamedTuple):
     bvec: np.ndarray
     k_now: np.ndarray  # (nk,) contact stiffness now / at the Jacobian
     k_jac: np.ndarray
+    fk: np.ndarray  # (nk, 2) contact forces at the embedded solution
 
 
 def make_scratch(nq: int, ny: int, nk: int, stages: int = 4) -> Scratch:
@@ -273,7 +285,7 @@ def make_scratch(nq: int, ny: int, nk: int, stages: int = 4) -> Scratch:
         y=z(ny), f=z(ny), ynew=z(ny), yst=z(ny), fst=z(ny), err=z(ny), U=z((stages, ny)),
         R=z(ny), Mf=z((nq, nq)), Kf=z((nq, nq)), Cf=z((nq, nq)), LU=z((nq, nq)),
         LUd=z((nq, nq)), d0=z(nq), xs=z(nq), piv=np.zeros(nq, dtype=np.int64), bvec=z(nq),
-        k_now=z(nk), k_jac=z(nk),
+        k_now=z(nk), k_jac=z(nk), fk=z((nk, 2)),
     )  # fmt: skip
 
 
@@ -286,12 +298,14 @@ class Integration(NamedTuple):
     counters: np.ndarray  # (N_COUNTERS,) int, indexed by Counter
 
 
-def step_settings(options, energy_atol: float, t_end: float) -> StepSettings:
-    """The record for :func:`integrate` from a :class:`~wobblingmass.options.SolverOptions`."""
+def step_settings(options, energy_atol: float, t_end: float, body_weight: float) -> StepSettings:
+    """The record for :func:`integrate` from a :class:`~wobblingmass.options.SolverOptions`
+    (``body_weight`` in N: the unit of ``options.force_tol``)."""
     return StepSettings(
         rtol=float(options.rtol),
         atol_q=float(options.atol),
         atol_e=float(energy_atol),
+        atol_f=float(options.force_tol) * float(body_weight),
         h0=float(min(options.first_step, t_end)),
         hmax=float(options.max_step),
         hmin=float(options.min_step),
@@ -440,6 +454,54 @@ def contact_stiffness(P, W, v, out):
     for c in range(P.cont_link.shape[0]):
         r = eval_contact(P, W, v, c)
         out[c] = abs(r[13]) + abs(r[14])
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def monotone_slopes(dy, f0, f1):
+    """The end slopes (times the step) of a cubic Hermite through an increment ``dy``,
+    limited so that the cubic is monotone where its ends and both slopes agree in
+    direction (Fritsch and Carlson 1980): with ``a = f0 / dy`` and ``b = f1 / dy`` both
+    >= 0, it is monotone when ``a^2 + b^2 <= 9``; beyond, both are scaled by
+    ``3 / sqrt(a^2 + b^2)``.  Otherwise the slopes are returned as they are."""
+    if dy != 0.0:
+        a = f0 / dy
+        b = f1 / dy
+        if a >= 0.0 and b >= 0.0:
+            r = a * a + b * b
+            if r > 9.0:
+                tau = 3.0 / math.sqrt(r)
+                return f0 * tau, f1 * tau
+    return f0, f1
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def force_error(P, W, X, ynew, err, atol_f):
+    """The step's error in the contact forces, in units of ``atol_f`` (N): the largest
+    difference of a contact's force between the solution ``ynew`` and the embedded one
+    ``ynew - err``.  Leaves the contact links' kinematics of ``ynew`` in ``W`` (the
+    caller evaluates the right-hand side before it reads them again)."""
+    nq = W.Q.shape[0]
+    nk = P.cont_link.shape[0]
+    nl = contact_links_end(P)
+    yst = X.yst
+    fk = X.fk
+    for k in range(2 * nq):
+        yst[k] = ynew[k] - err[k]
+    v = yst[nq : 2 * nq]
+    kinematics_upto(P, yst[:nq], v, W, nl)
+    for c in range(nk):
+        r = eval_contact(P, W, v, c)
+        fk[c, 0] = r[7]
+        fk[c, 1] = r[8]
+    v = ynew[nq : 2 * nq]
+    kinematics_upto(P, ynew[:nq], v, W, nl)
+    worst = 0.0
+    for c in range(nk):
+        r = eval_contact(P, W, v, c)
+        dx = r[7] - fk[c, 0]
+        dy = r[8] - fk[c, 1]
+        worst = max(worst, math.sqrt(dx * dx + dy * dy))
+    return worst / atol_f
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
@@ -642,6 +704,10 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                     r = err[k] / sc
                     errnorm += r * r
                 errnorm = math.sqrt(errnorm / ny)
+                if errnorm <= 1.0 and nk > 0 and S.atol_f < math.inf:
+                    fe = force_error(P, W, X, ynew, err, S.atol_f)
+                    if not fe <= errnorm:  # larger, or not finite (then rejected below)
+                        errnorm = fe
             ok = stage_ok and math.isfinite(errnorm) and errnorm <= 1.0
             if not ok:
                 counters[_N_REJECTED] += 1
@@ -680,8 +746,9 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
             # the dense output of the step just taken (row npts - 1): the velocities from
             # the stages; the positions and energy integrals by the cubic Hermite through
             # the step's ends, whose slopes (velocities, powers) are exact there, so that
-            # positions stay smooth (C1) from step to step and a dissipated energy, whose
-            # power is never negative, does not dip between the steps
+            # positions stay smooth (C1) from step to step; an energy integral's slopes are
+            # limited where the cubic would overshoot its ends (monotone_slopes), so that a
+            # dissipated energy, whose power is never negative, does not dip between steps
             kv0 = nq
             kv1 = 2 * nq
             for j in range(td.shape[0]):
@@ -698,6 +765,8 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                 f0 = hs * Fh[npts - 1, k]
                 f1 = hs * Fh[npts, k]
                 dy = Yh[npts, k] - Yh[npts - 1, k]
+                if k >= kv1:
+                    f0, f1 = monotone_slopes(dy, f0, f1)
                 Ch[npts - 1, 0, k] = f0
                 Ch[npts - 1, 1, k] = 3.0 * dy - 2.0 * f0 - f1
                 Ch[npts - 1, 2, k] = -2.0 * dy + f0 + f1
