@@ -8,8 +8,8 @@ A sweep folder keeps its outcomes in two places:
     metric (null where a sample has no such metric).  Metrics are kept in
     single precision (float32, 7 significant digits: :func:`stored_metrics`
     rounds every value once, when it is computed, so memory and disk agree
-    bit for bit); that is 1000 times finer than the integrator's default
-    relative tolerance (1e-4), and it is what makes a landing take under 200
+    bit for bit); that is over 1000 times finer than the integrator's default
+    relative tolerance (3e-4), and it is what makes a landing take under 200
     bytes (41 of the benchmark's 58 metrics vary continuously; in float64
     they alone take 330 bytes).  A value outside float32's range stays
     float64, and so does its column.  The
