@@ -186,8 +186,8 @@ def compile_model(model: Model) -> CompiledModel:
     qa: list[int] = []
     mass: list[float] = []
     inertia: list[float] = []
-    com: list[np.ndarray] = []
-    jvec: list[np.ndarray] = []
+    com: list[tuple[float, float]] = []
+    jvec: list[tuple[float, float]] = []
     anchor_pt: dict[str, tuple[float, float]] = {}  # body -> anchor in its own frame
     tree_q0: list[int] = []
     tree_nq: list[int] = []

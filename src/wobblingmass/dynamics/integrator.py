@@ -76,8 +76,9 @@ _BHAT = np.array(
 # Unlike a cubic Hermite through the step's ends it uses the stages, so it follows the
 # stiff components (the velocities under the friction near sticking) inside the step as
 # the method does.  It serves the velocities; the positions and energy integrals keep the
-# Hermite, exact in its end slopes (velocities, powers): C1 across steps, and a dissipated
-# energy does not dip between the steps.
+# Hermite (hermite_terms), exact in its end slopes (velocities, powers), so positions are
+# C1 across steps; an energy integral's slopes are limited where its cubic would overshoot
+# (monotone_slopes), so a dissipated energy does not dip between the steps.
 _B_THETA = np.array(
     [
         [1.0564298455794094, -1.3864882699759573, 0.5721822314575016],
@@ -456,6 +457,17 @@ def contact_stiffness(P, W, v, out):
         out[c] = abs(r[13]) + abs(r[14])
 
 
+def hermite_terms(dy, f0, f1):
+    """The cubic Hermite's coefficients of theta, theta^2 and theta^3 for an increment
+    ``dy`` and end slopes ``f0``, ``f1`` (times the step); numbers or arrays."""
+    return f0, 3.0 * dy - 2.0 * f0 - f1, -2.0 * dy + f0 + f1
+
+
+_hermite_terms = njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")(
+    hermite_terms
+)
+
+
 @njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
 def monotone_slopes(dy, f0, f1):
     """The end slopes (times the step) of a cubic Hermite through an increment ``dy``,
@@ -767,9 +779,9 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                 dy = Yh[npts, k] - Yh[npts - 1, k]
                 if k >= kv1:
                     f0, f1 = monotone_slopes(dy, f0, f1)
-                Ch[npts - 1, 0, k] = f0
-                Ch[npts - 1, 1, k] = 3.0 * dy - 2.0 * f0 - f1
-                Ch[npts - 1, 2, k] = -2.0 * dy + f0 + f1
+                Ch[npts - 1, 0, k], Ch[npts - 1, 1, k], Ch[npts - 1, 2, k] = _hermite_terms(
+                    dy, f0, f1
+                )
             npts += 1
             jac_age += 1
             if reuse:
@@ -827,8 +839,6 @@ def hermite_coefficients(t: np.ndarray, y: np.ndarray, ydot: np.ndarray) -> np.n
     coef = np.zeros((n, DENSE_TERMS, ny))
     if n > 1:
         h = np.diff(t)[:, None]
-        y0, y1, f0, f1 = y[:-1], y[1:], h * ydot[:-1], h * ydot[1:]
-        coef[:-1, 0] = f0
-        coef[:-1, 1] = 3.0 * (y1 - y0) - 2.0 * f0 - f1
-        coef[:-1, 2] = 2.0 * (y0 - y1) + f0 + f1
+        c0, c1, c2 = hermite_terms(y[1:] - y[:-1], h * ydot[:-1], h * ydot[1:])
+        coef[:-1, 0], coef[:-1, 1], coef[:-1, 2] = c0, c1, c2
     return coef

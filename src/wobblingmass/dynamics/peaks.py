@@ -21,17 +21,26 @@ from wobblingmass.dynamics.integrator import dense_step, dense_value, interpolat
 PEAK_TIME_TOLERANCE = 1e-12
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
-def vertical_grf(P, W, y):
-    """Total vertical contact force (N) at state ``y``."""
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def total_grf(P, W, y):
+    """The total contact force (x, y) (N) at state ``y``: the contact links' kinematics,
+    then every contact's force, summed in contact order."""
     nq = W.Q.shape[0]
     v = y[nq : 2 * nq]
     kinematics_upto(P, y[:nq], v, W, contact_links_end(P))
-    total = 0.0
+    sx = 0.0
+    sy = 0.0
     for c in range(P.cont_link.shape[0]):
-        fn = eval_contact(P, W, v, c)[8]
-        total += fn
-    return total
+        r = eval_contact(P, W, v, c)
+        sx += r[7]
+        sy += r[8]
+    return sx, sy
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def vertical_grf(P, W, y):
+    """Total vertical contact force (N) at state ``y``."""
+    return total_grf(P, W, y)[1]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
@@ -68,21 +77,13 @@ def sample_grf(P, W, Th, Yh, Ch, npts, T, y, fy):
     finite, or -1.
     """
     nq = W.Q.shape[0]
-    nl = contact_links_end(P)
     fx_absmax = 0.0
     bad = -1
     k = 0
     for m in range(T.shape[0]):
         k = dense_step(Th, npts, T[m], k)
         dense_value(Th, Yh, Ch, k, T[m], y, 2 * nq)  # positions and velocities
-        v = y[nq : 2 * nq]
-        kinematics_upto(P, y[:nq], v, W, nl)
-        sx = 0.0
-        sy = 0.0
-        for c in range(P.cont_link.shape[0]):
-            r = eval_contact(P, W, v, c)
-            sx += r[7]
-            sy += r[8]
+        sx, sy = total_grf(P, W, y)
         fy[m] = sy
         if not (math.isfinite(sx) and math.isfinite(sy)):
             if bad < 0:

@@ -413,13 +413,10 @@ def _get(data: Any, parts: list[str]) -> Any:
     return node
 
 
-def _set(data: Any, parts: list[str], value: Any) -> None:
-    _get(data, parts[:-1])[parts[-1]] = value
-
-
 def set_copied(data: dict, parts: list[str], value: Any, copied: set[int]) -> None:
-    """``_set`` on a tree that shares its tables with another: each table on the path
-    not yet in ``copied`` (by id) is copied first, so the other tree is never changed."""
+    """Set the value at ``parts`` in a tree that shares its tables with another: each
+    table on the path not yet in ``copied`` (by id) is copied first, so the other tree
+    is never changed."""
     node = data
     for p in parts[:-1]:
         child = node[p]
