@@ -168,6 +168,64 @@ def test_with_values_shares_nothing_it_changes(benchmark_model):
     )
 
 
+def _number_paths(data, pre=()):
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _number_paths(v, (*pre, k))
+    elif isinstance(data, int | float) and not isinstance(data, bool):
+        yield ".".join(pre)
+
+
+@pytest.mark.parametrize("name", ["benchmark", "liu-nigg-2000", "two-leg"])
+def test_with_values_keeps_only_what_the_numbers_leave_unchanged(name):
+    """Outside the scenario, with_values keeps the base's resolved structure and
+    touchdown state instead of running the cross-reference checks again.  For every
+    number of the model, set to 1.1 and -1 times its value or to inf: the same model,
+    the same error, the same structure (connection coefficients included) and the same
+    compiled arrays as a model validated from scratch."""
+    import numpy as np
+
+    from wobblingmass.dynamics.compiled import compile_model
+    from wobblingmass.model.layouts import two_leg_model
+    from wobblingmass.model.model import set_copied
+    from wobblingmass.model.topology import _resolve
+
+    m = two_leg_model(85, 1.8, "male") if name == "two-leg" else wm.load_builtin(name)
+    paths = list(_number_paths(m.to_dict()))
+    assert len(paths) >= 40
+    kept = 0
+    for path in paths:
+        old = m.get(path)
+        for value in (1.1 * old + 0.01, -1.0 * old - 1.0, math.inf):
+            data = m.to_dict()
+            set_copied(data, path.split("."), value, set())
+            try:
+                want, want_err = Model.from_dict(data, m.source), None
+            except ModelError as exc:
+                want, want_err = None, str(exc)
+            try:
+                got, got_err = m.with_values({path: value}), None
+            except ModelError as exc:
+                got, got_err = None, str(exc)
+            assert got_err == want_err, path
+            if got is None:
+                continue
+            assert got.spec == want.spec and got._plain() == want.to_dict(), path
+            assert resolve_structure(got) == _resolve(want.spec), path
+            a, b = compile_model(got), compile_model(Model(spec=want.spec, source=m.source))
+            for field, x in a.packed._asdict().items():
+                assert np.array_equal(x, getattr(b.packed, field)), (path, field)
+            assert np.array_equal(a.y0, b.y0), path
+            kept += not path.startswith("scenario.")
+    assert kept >= 20
+
+
+def resolve_structure(model):
+    from wobblingmass.model.topology import resolve
+
+    return resolve(model.spec)
+
+
 def test_identity_memo_is_bounded_and_keyed_by_identity():
     from wobblingmass._memo import IdentityMemo
 

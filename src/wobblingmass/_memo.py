@@ -38,6 +38,14 @@ class IdentityMemo:
                 self._entries.popitem(last=False)
         return value
 
+    def put(self, obj: Any, key: Hashable, value: Any) -> None:
+        """Store ``value`` for ``(obj, key)``, as if ``compute()`` had returned it."""
+        with self._lock:
+            self._entries[(id(obj), key)] = (obj, value)
+            self._entries.move_to_end((id(obj), key))
+            while len(self._entries) > self.size:
+                self._entries.popitem(last=False)
+
     def clear(self) -> None:
         with self._lock:
             self._entries.clear()

@@ -240,12 +240,14 @@ class Model:
         """A new, re-validated model with the values at the given dotted paths replaced.
 
         ``*`` matches any one key, so ``segments.thigh.soft.connections.*.k1``
-        sets every thigh connection's ``k1``.  The new model is validated in full
-        (the schema's bounds and every cross-reference check); only the tables on
-        the paths set are copied from this model's plain data.
+        sets every thigh connection's ``k1``.  Only the tables on the paths set are
+        copied from this model's plain data.  The new model is validated against the
+        schema in full; the cross-reference checks run again when a scenario value
+        changed, the only numbers they read (see :func:`_numbers_changed`).
         """
         data = dict(self._plain())
         copied = {id(data)}
+        scenario = False
         keys = tuple(values)
         for path, matches in zip(keys, self._paths_of(keys), strict=True):
             value = values[path]
@@ -257,8 +259,12 @@ class Model:
                         [f"{'.'.join(parts)} = {old!r}: not a number, cannot be set to {value!r}"],
                     )
                 set_copied(data, parts, float(value), copied)
-        model = Model.from_dict(data, self.source)
-        return Model(spec=model.spec, source=self.source, rigid=self.rigid)
+                scenario = scenario or parts[0] == "scenario"
+        model = None if scenario or not keys else _numbers_changed(self, data)
+        if model is None:  # every check, and the errors worded as for a model file
+            model = Model.from_dict(data, self.source)
+            model = Model(spec=model.spec, source=self.source, rigid=self.rigid)
+        return model
 
     def scaled(self, factors: Mapping[str, float]) -> Model:
         """A new model with the values at the given paths multiplied by factors."""
@@ -404,6 +410,30 @@ def resolve_paths(data: Mapping[str, Any], path: str, source: str = "<model>") -
             )
         found = nxt
     return found
+
+
+def _numbers_changed(model: Model, data: dict[str, Any]) -> Model | None:
+    """The model of ``data``, ``model``'s plain data with numbers outside the scenario
+    set (by :meth:`Model.with_values`), as :meth:`Model.from_dict` makes it; None when
+    the data does not validate (the caller then words the error).
+
+    The data is validated against the schema in full.  The cross-reference checks read
+    no such number: they check names, the trees, which law parameters are given, and
+    the touchdown state, which depends only on the scenario, the points and the COMs
+    (vectors, which a dotted path cannot set).  So they are not run again; the structure
+    resolved for ``model`` and its touchdown state are kept for the new model, with the
+    connections' new coefficients (:func:`~wobblingmass.model.topology.keep_structure`).
+    """
+    try:
+        spec = ModelSpec.model_validate(data)
+    except ValidationError:
+        return None
+    from wobblingmass.model.topology import keep_structure
+
+    keep_structure(model.spec, spec, touchdown_speed(model.spec.scenario))
+    out = Model(spec=spec, source=model.source, rigid=model.rigid)
+    _DERIVED.put(out, "plain", data)
+    return out
 
 
 def _get(data: Any, parts: list[str]) -> Any:

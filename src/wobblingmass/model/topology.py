@@ -28,7 +28,7 @@ Points
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from wobblingmass._memo import IdentityMemo
@@ -414,6 +414,27 @@ def coordinate_names(topo: Topology) -> list[str]:
     for f in topo.free_bodies:
         names += [f"{f}_x", f"{f}_y", f"{f}_angle"]
     return names
+
+
+def keep_structure(old: Any, new: Any, v_down: float) -> None:
+    """Give ``new``, a spec that differs from ``old`` only in numbers that neither the
+    structure nor the touchdown state reads but the connections' coefficients (none in
+    the scenario, no point, no COM), ``old``'s resolved structure with the connections'
+    coefficients read from ``new``, and ``old``'s touchdown state at ``v_down``."""
+    topo = resolve(old)
+    conns = {f"connections.{c}": conn for c, conn in new.connections.items()}
+    for sname, seg in new.segments.items():
+        if seg.soft is not None:
+            for c, conn in seg.soft.connections.items():
+                conns[f"segments.{sname}.soft.connections.{c}"] = conn
+    renewed = tuple(
+        ConnectionRef(r.name, r.path, r.a, r.b, c.k1, c.k3, c.damping)
+        for r, c in ((r, conns[r.path]) for r in topo.connections)
+    )
+    state = touchdown_state(old, topo, v_down)
+    topo = replace(topo, connections=renewed)
+    _DERIVED.put(new, "topology", topo)
+    _DERIVED.put(new, ("touchdown", float(v_down)), (topo, state))
 
 
 def touchdown_state(spec: Any, topo: Topology, v_down: float) -> dict[str, BodyMotion]:
