@@ -509,7 +509,7 @@ def test_failing_samples_are_recorded_and_the_sweep_goes_on(tmp_path):
     blocks_ok = (~bad.reshape(-1, 4)).all(axis=1)
     assert sob.blocks_used == blocks_ok.sum() < sob.blocks_total == 16
     assert np.isfinite(sob.indices["ST"]).all()
-    # a value the parameter layer refuses is recorded before anything runs
+    # a value the parameter layer refuses is a failed sample too (the worker applies it)
     neg = sa.morris(free_soft_impact(), {"mass_ratio.block": (-1.0, 1.0)}, 4, executor=SERIAL)
     refused = neg.sweep.plan.samples[:, 0] <= 0
     assert refused.any() and (~neg.sweep.ok == refused).all()

@@ -7,6 +7,7 @@ but loads the compiled engine only once.  Results come back in input order.
 
 from __future__ import annotations
 
+import math
 import threading
 import uuid
 from collections import OrderedDict
@@ -77,6 +78,9 @@ class _Chunk:
     record_all: bool = False  # record any exception of a run, not only wobblingmass errors
     metrics: tuple[str, ...] | None = None  # the outcomes needed (None: all)
     model_keys: tuple[str, ...] = ()  # one per model: the same model in every task of a batch
+    #: when given, each item's values are one value per parameter (a sample row), made
+    #: into the model's field values by the worker (calibration.parameters.assignments)
+    parameters: tuple[Any, ...] | None = None
 
 
 #: the base models of a process's recent tasks, by their batch's key for them (see
@@ -147,30 +151,47 @@ def run_one(
 
 
 def _run_chunk(chunk: _Chunk) -> list[Outcome]:
-    out = []
     models = _shared_models(chunk)
-    for index, mi, values in chunk.items:
-        try:
-            o = run_one(
-                models[mi],
-                values,
-                rigid=chunk.rigid,
-                options=chunk.options,
-                output_interval=chunk.output_interval,
-                keep_result=chunk.keep_result,
-                index=index,
-                metrics=chunk.metrics,
-            )
-        except Exception as exc:  # a bug or a numerical library error: keep the sweep going
-            if not chunk.record_all:
-                raise
-            o = Outcome(
-                index=index,
-                values={str(k): float(v) for k, v in values.items()},
-                error=f"{type(exc).__name__}: {exc}",
-            )
-        out.append(o)
-    return out
+    run = _run_item if chunk.parameters is None else _run_row
+    return [run(chunk, models[mi], index, values) for index, mi, values in chunk.items]
+
+
+def _run_item(chunk: _Chunk, model: Model, index: int, values: Mapping[str, float]) -> Outcome:
+    try:
+        return run_one(
+            model,
+            values,
+            rigid=chunk.rigid,
+            options=chunk.options,
+            output_interval=chunk.output_interval,
+            keep_result=chunk.keep_result,
+            index=index,
+            metrics=chunk.metrics,
+        )
+    except Exception as exc:  # a bug or a numerical library error: keep the sweep going
+        if not chunk.record_all:
+            raise
+        return Outcome(
+            index=index,
+            values={str(k): float(v) for k, v in values.items()},
+            error=f"{type(exc).__name__}: {exc}",
+        )
+
+
+def _run_row(chunk: _Chunk, model: Model, index: int, row: Sequence[float]) -> Outcome:
+    """One sample row of ``chunk.parameters``: its Outcome holds the parameters' values
+    by name (NaN ones left out), and the row's ``ModelError``, if any, as its error."""
+    from wobblingmass.calibration.parameters import assignments
+
+    params = chunk.parameters
+    assert params is not None
+    named = {p.name: float(v) for p, v in zip(params, row, strict=True) if not math.isnan(v)}
+    try:
+        values = assignments(model, params, row)
+    except ModelError as exc:
+        return Outcome(index=index, values=named, error=str(exc))
+    o = _run_item(chunk, model, index, values)
+    return Outcome(index=index, values=named, summary=o.summary, result=o.result, error=o.error)
 
 
 def _check_keep(keep: str) -> None:
@@ -189,6 +210,7 @@ def _chunks(
     chunk_size: int,
     record_all: bool = False,
     metrics: Sequence[str] | None = None,
+    parameters: tuple[Any, ...] | None = None,
 ) -> Iterator[_Chunk]:
     """The tasks: ``chunk_size`` (index, model index, values) items each, each with the
     models its items run (and their keys, the same in every task of this batch)."""
@@ -208,6 +230,7 @@ def _chunks(
             record_all,
             None if metrics is None else tuple(str(m) for m in metrics),
             tuple(f"{batch}:{mi}" for mi in used),
+            parameters,
         )
 
 
@@ -345,6 +368,7 @@ def iter_outcome_batches(
     executor: Executor | None = None,
     chunk_size: int | None = None,
     metrics: Sequence[str] | None = None,
+    parameters: Sequence[Any] | None = None,
 ) -> Iterator[list[Outcome]]:
     """Simulate many parameter sets; yield the outcomes of each task as it finishes.
 
@@ -366,6 +390,13 @@ def iter_outcome_batches(
         As for :func:`simulate_many`.
     chunk_size : int, optional
         Parameter sets per task (default: enough for 8 tasks per worker, at most 16).
+    parameters : sequence of :class:`~wobblingmass.calibration.parameters.Parameter`, optional
+        When given, each parameter set is a sample: one value per parameter (NaN: the
+        base model's value), which the workers turn into field values
+        (:func:`~wobblingmass.calibration.parameters.assignments`), so that the caller
+        does not make them one by one.  ``Outcome.values`` then holds the parameters'
+        values by name, and a sample that cannot be applied is a failed Outcome with
+        the ``ModelError``'s message.
 
     Yields
     ------
@@ -373,7 +404,11 @@ def iter_outcome_batches(
     """
     _check_keep(keep)
     base = (as_model(model),)
-    sets = [dict(p) for p in parameter_sets]
+    params = None if parameters is None else tuple(parameters)
+    if params is None:
+        sets: list[Any] = [dict(p) for p in parameter_sets]
+    else:
+        sets = [tuple(float(v) for v in row) for row in parameter_sets]
     idx = list(range(len(sets))) if indices is None else [int(i) for i in indices]
     if len(idx) != len(sets):
         raise ModelError(
@@ -394,6 +429,7 @@ def iter_outcome_batches(
         chunk_size=chunk_size,
         record_all=True,
         metrics=metrics,
+        parameters=params,
     )
     yield from ex.map_unordered(_run_chunk, chunks)
 

@@ -116,6 +116,12 @@ class ProcessExecutor:
     def map_unordered(self, fn, tasks):
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         ctx = mp.get_context(method)
+        if method == "fork":
+            # load the kernels here once, so that every pool's workers inherit them (each
+            # worker of each pool loaded them from numba's cache: 0.4 s a pool on 2 cores)
+            from wobblingmass.simulate import _ensure_loaded
+
+            _ensure_loaded()
         it = iter(tasks)
         import threading
 

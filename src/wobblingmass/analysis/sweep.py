@@ -395,26 +395,17 @@ def _run_sweep(plan, folder, executor, resume, progress, chunk_size) -> SweepDat
             progress(len(done), plan.n)
 
     try:
-        runnable: list[int] = []
-        sets: list[dict[str, float]] = []
-        invalid: list[dict[str, Any]] = []
-        for i in todo:
-            try:
-                sets.append(plan.assignments(i))
-                runnable.append(i)
-            except ModelError as exc:
-                invalid.append(_failed(plan, i, str(exc)))
-        if invalid:
-            record(invalid)
+        # the workers apply each sample (a ModelError of one is its failed record)
         for batch in iter_outcome_batches(
             plan.model,
-            sets,
-            indices=runnable,
+            plan.samples[list(todo)],
+            indices=list(todo),
             options=plan.options,
             output_interval=plan.output_interval,
             executor=ex,
             chunk_size=chunk_size,
             metrics=plan.metrics,
+            parameters=plan.parameters,
         ):
             record([_record(plan, o) for o in batch])
     except KeyboardInterrupt:
