@@ -176,21 +176,46 @@ def _number_paths(data, pre=()):
         yield ".".join(pre)
 
 
-@pytest.mark.parametrize("name", ["benchmark", "liu-nigg-2000", "two-leg"])
+def _variant(name):
+    from wobblingmass.model.layouts import two_leg_model
+
+    if name == "two-leg":
+        return two_leg_model(85, 1.8, "male")
+    if name == "kane-tree":  # free bodies, connections between bodies, a_pre < 1
+        from tests.test_kane_tree import tree_model
+
+        return Model.from_dict(tree_model())
+    if name == "benchmark, tracking":  # an activation ramp and a reference to track
+        data = wm.load_builtin().to_dict()
+        data["joints"]["knee"]["actuator"].update(
+            a_pre=0.4,
+            t_on=0.01,
+            reference={"time": [0.0, 0.03, 0.06], "angle_deg": [-20, -40, -50]},
+        )
+        return Model.from_dict(data, "tracking")
+    return wm.load_builtin(name)
+
+
+@pytest.mark.parametrize(
+    "name", ["benchmark", "liu-nigg-2000", "two-leg", "kane-tree", "benchmark, tracking"]
+)
 def test_with_values_keeps_only_what_the_numbers_leave_unchanged(name):
     """Outside the scenario, with_values keeps the base's resolved structure and
-    touchdown state instead of running the cross-reference checks again.  For every
-    number of the model, set to 1.1 and -1 times its value or to inf: the same model,
-    the same error, the same structure (connection coefficients included) and the same
-    compiled arrays as a model validated from scratch."""
+    touchdown state instead of running the cross-reference checks again, and the engine
+    recompiles only the numbers (compiled.with_numbers).  For every number of the model,
+    set to 1.1 and -1 times its value or to inf: the same model, the same error, the
+    same structure (connection coefficients included) and every compiled array the same
+    as for a model validated and compiled from scratch."""
+    import dataclasses
+
     import numpy as np
 
     from wobblingmass.dynamics.compiled import compile_model
-    from wobblingmass.model.layouts import two_leg_model
-    from wobblingmass.model.model import set_copied
-    from wobblingmass.model.topology import _resolve
+    from wobblingmass.model.model import numbers_base, set_copied
+    from wobblingmass.model.topology import _resolve, resolve
+    from wobblingmass.simulate import compiled_for
 
-    m = two_leg_model(85, 1.8, "male") if name == "two-leg" else wm.load_builtin(name)
+    m = _variant(name)
     paths = list(_number_paths(m.to_dict()))
     assert len(paths) >= 40
     kept = 0
@@ -211,19 +236,25 @@ def test_with_values_keeps_only_what_the_numbers_leave_unchanged(name):
             if got is None:
                 continue
             assert got.spec == want.spec and got._plain() == want.to_dict(), path
-            assert resolve_structure(got) == _resolve(want.spec), path
-            a, b = compile_model(got), compile_model(Model(spec=want.spec, source=m.source))
-            for field, x in a.packed._asdict().items():
-                assert np.array_equal(x, getattr(b.packed, field)), (path, field)
-            assert np.array_equal(a.y0, b.y0), path
-            kept += not path.startswith("scenario.")
+            assert resolve(got.spec) == _resolve(want.spec), path
+            a = compiled_for(got)
+            b = compile_model(Model(spec=want.spec, source=m.source))
+            for f in dataclasses.fields(a):
+                x, y = getattr(a, f.name), getattr(b, f.name)
+                if f.name == "packed":
+                    for field, xv in x._asdict().items():
+                        yv = getattr(y, field)
+                        assert (
+                            np.array_equal(xv, yv) and np.asarray(xv).dtype == np.asarray(yv).dtype
+                        ), (path, field)
+                elif isinstance(x, np.ndarray):
+                    assert np.array_equal(x, y), (path, f.name)
+                elif f.name != "model":
+                    assert x == y, (path, f.name)
+            if not path.startswith("scenario."):
+                assert numbers_base(got) is m  # the number-only path was taken
+                kept += 1
     assert kept >= 20
-
-
-def resolve_structure(model):
-    from wobblingmass.model.topology import resolve
-
-    return resolve(model.spec)
 
 
 def test_identity_memo_is_bounded_and_keyed_by_identity():

@@ -38,6 +38,12 @@ class IdentityMemo:
                 self._entries.popitem(last=False)
         return value
 
+    def peek(self, obj: Any, key: Hashable) -> Any:
+        """The value held for ``(obj, key)``, or None (nothing is computed)."""
+        with self._lock:
+            hit = self._entries.get((id(obj), key))
+            return hit[1] if hit is not None and hit[0] is obj else None
+
     def put(self, obj: Any, key: Hashable, value: Any) -> None:
         """Store ``value`` for ``(obj, key)``, as if ``compute()`` had returned it."""
         with self._lock:

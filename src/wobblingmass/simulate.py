@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from wobblingmass._memo import IdentityMemo
-from wobblingmass.dynamics.compiled import CompiledModel, compile_model
+from wobblingmass.dynamics.compiled import CompiledModel, compile_model, with_numbers
 from wobblingmass.dynamics.eom import Work, make_work
 from wobblingmass.dynamics.integrator import (
     STATUS_MESSAGES,
@@ -26,6 +26,7 @@ from wobblingmass.dynamics.signals import allocate, compute_signals
 from wobblingmass.errors import ModelError, SimulationError
 from wobblingmass.limits import check_output_size
 from wobblingmass.model import Model, load_builtin, load_model
+from wobblingmass.model.model import numbers_base
 from wobblingmass.options import DEFAULT_OUTPUT_INTERVAL, SolverOptions
 from wobblingmass.results import DenseOutput, Peak, Result, SolverStats
 
@@ -70,8 +71,17 @@ _COMPILED = IdentityMemo(COMPILED_CACHE_SIZE)
 
 
 def compiled_for(model: Model) -> CompiledModel:
-    """``compile_model(model)``, reused while the same Model object is simulated again."""
-    return _COMPILED.get(model, "compiled", lambda: compile_model(model))
+    """``compile_model(model)``, reused while the same Model object is simulated again;
+    for a model made from another by setting numbers only (a sweep's, a fit's), the
+    other's compiled structure with the new numbers (:func:`with_numbers`)."""
+    return _COMPILED.get(model, "compiled", lambda: _compile(model))
+
+
+def _compile(model: Model) -> CompiledModel:
+    base = numbers_base(model)
+    if base is None:
+        return compile_model(model)
+    return with_numbers(compiled_for(base), model)
 
 
 #: the integrator's step storage, one per thread and kept between runs (a run copies

@@ -17,7 +17,7 @@ tree, each tree depth first, so a subtree is the contiguous range
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -184,8 +184,6 @@ def compile_model(model: Model) -> CompiledModel:
     parent: list[int] = []
     qx: list[int] = []
     qa: list[int] = []
-    mass: list[float] = []
-    inertia: list[float] = []
     com: list[tuple[float, float]] = []
     jvec: list[tuple[float, float]] = []
     anchor_pt: dict[str, tuple[float, float]] = {}  # body -> anchor in its own frame
@@ -219,14 +217,12 @@ def compile_model(model: Model) -> CompiledModel:
             parent.append(-1 if par is None else index[par])
             qx.append(q)
             qa.append(q + 2 + k)
-            mass.append(seg.bone.mass)
-            inertia.append(seg.bone.inertia)
             com.append(_sub(seg.bone.com, anc))
             jvec.append(jv)
         q += 2 + len(tree.order)
     n_seg = len(link_names)
 
-    def add_single(name: str, m: float, inertia_: float) -> None:
+    def add_single(name: str) -> None:
         nonlocal q
         tree_q0.append(q)
         tree_nq.append(3)
@@ -235,31 +231,24 @@ def compile_model(model: Model) -> CompiledModel:
         parent.append(-1)
         qx.append(q)
         qa.append(q + 2)
-        mass.append(m)
-        inertia.append(inertia_)
         com.append(_ORIGIN)
         jvec.append(_ORIGIN)
         anchor_pt[name] = _ORIGIN
         q += 3
 
     for sname in topo.soft_bodies:
-        soft = sp.segments[sname].soft
-        add_single(sname + SOFT_SUFFIX, soft.mass, soft.inertia)
+        add_single(sname + SOFT_SUFFIX)
     for fname in topo.free_bodies:
-        fb = sp.free_bodies[fname]
-        add_single(fname, fb.mass, fb.inertia)
+        add_single(fname)
     nq = q
     nl = len(link_names)
     lindex = {name: i for i, name in enumerate(link_names)}
     link_end = np.zeros(nl, dtype=np.int64)
-    msub = np.array(mass, dtype=float)
     for i in range(nl - 1, -1, -1):
         end = i + 1
         while end < nl and _is_descendant(parent, end, i):
             end += 1
         link_end[i] = end
-        if parent[i] >= 0:
-            msub[parent[i]] += msub[i]
 
     def offset(ref) -> tuple[float, float]:
         return _sub(ref.offset, anchor_pt[ref.body])
@@ -272,23 +261,14 @@ def compile_model(model: Model) -> CompiledModel:
     # ---- connections and contacts
     conns = topo.connections
     contacts = topo.contacts
-    cont_par = np.zeros((len(contacts), N_LAW_PARAMS))
-    cont_law = []
-    for c, (kname, _ref) in enumerate(contacts):
-        spec_c = sp.contacts[kname]
-        cont_law.append(LAW_CODE[spec_c.law])
-        for k, key in enumerate(CONTACT_LAW_PARAMS[spec_c.law]):
-            cont_par[c, k] = float(getattr(spec_c, key))
+    cont_law = [LAW_CODE[sp.contacts[kname].law] for kname, _ in contacts]
 
     # ---- joints
     joint_names = list(sp.joints)
     seg_tree = {s: t for t in topo.trees for s in t.order}
-    act = {
-        k: [] for k in ("d", "p", "child", "sign", "K", "B", "apre", "ton", "trise", "ref", "nref")
-    }
+    act = {k: [] for k in ("d", "p", "child", "sign", "ref", "nref")}
     ref_t: list[np.ndarray] = []
     ref_c: list[np.ndarray] = []
-    breakpoints: set[float] = set()
     for jname in joint_names:
         joint = sp.joints[jname]
         tree = seg_tree[joint.distal]
@@ -298,24 +278,15 @@ def compile_model(model: Model) -> CompiledModel:
         act["child"].append(lindex[child])
         act["sign"].append(1.0 if child == joint.distal else -1.0)
         a = joint.actuator
-        if a is None:
-            vals = (0.0, 0.0, 1.0, 0.0, 0.0)
-        else:
-            vals = (a.K, a.B, a.a_pre, a.t_on, a.t_rise)
-            if a.a_pre < 1.0:
-                breakpoints.update({a.t_on, a.t_on + a.t_rise})
         if a is not None and a.reference is not None:
             t_k, c_k = _spline(a.reference.time, a.reference.angle_deg)
             act["ref"].append(sum(len(x) for x in ref_t))
             act["nref"].append(len(t_k))
             ref_t.append(t_k)
             ref_c.append(c_k)
-            breakpoints.update({float(t_k[0]), float(t_k[-1])})  # the hold begins: rate jumps
         else:
             act["ref"].append(0)
             act["nref"].append(0)
-        for key, val in zip(("K", "B", "apre", "ton", "trise"), vals, strict=True):
-            act[key].append(val)
 
     # ---- touchdown state
     layout = StateLayout(
@@ -369,15 +340,13 @@ def compile_model(model: Model) -> CompiledModel:
     )
     packed = Packed(
         gravity=float(sc.gravity),
+        **_numbers(sp, topo, np.array(parent, dtype=np.int64), joint_names),
         link_parent=arr(parent, **ints),
         link_qx=arr(qx, **ints),
         link_qa=arr(qa, **ints),
         link_end=arr(link_end, **ints),
         link_jvec=arr(jvec, True),
-        link_mass=arr(mass),
-        link_inertia=arr(inertia),
         link_com=arr(com, True),
-        link_msub=arr(msub),
         link_tree=arr([tree_q0.index(x) for x in qx], **ints),
         n_tree_links=n_seg,
         mm_zero=_mass_matrix_zeros(parent, qx, qa, n_seg),
@@ -395,24 +364,13 @@ def compile_model(model: Model) -> CompiledModel:
         conn_pa=arr([offset(c.a) for c in conns], True),
         conn_lb=arr([lindex[c.b.body] for c in conns], **ints),
         conn_pb=arr([offset(c.b) for c in conns], True),
-        conn_k1=arr([c.k1 for c in conns]),
-        conn_k3=arr([c.k3 for c in conns]),
-        conn_c=arr([c.damping for c in conns]),
         cont_link=arr([lindex[r.body] for _, r in contacts], **ints),
         cont_pt=arr([offset(r) for _, r in contacts], True),
         cont_law=arr(cont_law, **ints),
-        cont_par=np.ascontiguousarray(cont_par),
-        cont_mu=arr([sp.contacts[k].mu for k, _ in contacts]),
-        cont_vs=arr([sp.contacts[k].v_s for k, _ in contacts]),
         act_d=arr(act["d"], **ints),
         act_p=arr(act["p"], **ints),
         jnt_child=arr(act["child"], **ints),
         jnt_sign=arr(act["sign"]),
-        act_K=arr(act["K"]),
-        act_B=arr(act["B"]),
-        act_apre=arr(act["apre"]),
-        act_ton=arr(act["ton"]),
-        act_trise=arr(act["trise"]),
         act_phi0=arr(phi0),
         act_ref=arr(act["ref"], **ints),
         act_nref=arr(act["nref"], **ints),
@@ -429,21 +387,7 @@ def compile_model(model: Model) -> CompiledModel:
         sp_sparse=spars.worth_it(),
     )
 
-    seg_end = np.zeros((n_seg, 2))
-    for i, sname in enumerate(link_names[:n_seg]):
-        seg = sp.segments[sname]
-        anc = anchor_pt[sname]
-        if "top" in seg.points:
-            far = _sub(seg.points["top"], anc)
-        else:
-            rel = [_sub(p, anc) for p in seg.points.values()] or [_ORIGIN]
-            far = max(rel, key=lambda d: float(np.hypot(d[0], d[1])))
-            if float(np.hypot(far[0], far[1])) == 0.0:
-                far = (seg.length, 0.0)
-        seg_end[i] = far
-
-    t_end = float(sc.duration)
-    bps = tuple(sorted(b for b in breakpoints if 0.0 < b < t_end))
+    seg_anchor = np.array([anchor_pt[s] for s in link_names[:n_seg]]).reshape(n_seg, 2)
     return CompiledModel(
         model=model,
         packed=packed,
@@ -455,10 +399,127 @@ def compile_model(model: Model) -> CompiledModel:
         connection_names=layout.connection_names,
         contact_names=layout.contact_names,
         joint_names=layout.joint_names,
-        breakpoints=bps,
-        seg_end=seg_end,
-        seg_anchor=np.array([anchor_pt[s] for s in link_names[:n_seg]]).reshape(n_seg, 2),
+        breakpoints=_breakpoints(sp, joint_names, packed),
+        seg_end=_segment_ends(sp, link_names[:n_seg], seg_anchor),
+        seg_anchor=seg_anchor,
     )
+
+
+def with_numbers(base: CompiledModel, model: Model) -> CompiledModel:
+    """``compile_model(model)`` for a model that differs from ``base.model`` only in
+    numbers outside the scenario (made by :meth:`Model.with_values`, see
+    ``model.numbers_base``): ``base``'s structure, layout and touchdown state (which
+    read no such number) with the arrays of :func:`_numbers`, the breakpoints and the
+    drawing's segment ends made anew.  The arrays ``base`` holds are shared (the
+    kernels never write to a model's arrays)."""
+    sp = model.spec
+    topo = resolve(sp)
+    P = base.packed
+    packed = P._replace(**_numbers(sp, topo, P.link_parent, base.joint_names))
+    return replace(
+        base,
+        model=model,
+        packed=packed,
+        breakpoints=_breakpoints(sp, base.joint_names, packed),
+        seg_end=_segment_ends(sp, base.segment_names, base.seg_anchor),
+    )
+
+
+#: the fields of :class:`Packed` made by :func:`_numbers`
+NUMBER_FIELDS = (
+    "link_mass",
+    "link_inertia",
+    "link_msub",
+    "conn_k1",
+    "conn_k3",
+    "conn_c",
+    "cont_par",
+    "cont_mu",
+    "cont_vs",
+    "act_K",
+    "act_B",
+    "act_apre",
+    "act_ton",
+    "act_trise",
+)
+
+
+def _numbers(sp, topo, parent: np.ndarray, joint_names) -> dict[str, np.ndarray]:
+    """The arrays of the model's numbers that the structure, the layout and the
+    touchdown state do not read: every body's mass and inertia (links in compile order:
+    tree segments, soft bodies, free bodies), subtree masses, the connections',
+    contacts' and actuators' coefficients (:data:`NUMBER_FIELDS`)."""
+    bodies = [sp.segments[s].bone for t in topo.trees for s in t.order]
+    bodies += [sp.segments[s].soft for s in topo.soft_bodies]
+    bodies += [sp.free_bodies[f] for f in topo.free_bodies]
+    mass = np.array([b.mass for b in bodies], dtype=float)
+    msub = mass.copy()
+    for i in range(len(bodies) - 1, -1, -1):  # children come after their parents
+        if parent[i] >= 0:
+            msub[parent[i]] += msub[i]
+    conns = topo.connections
+    contacts = [sp.contacts[k] for k, _ in topo.contacts]
+    cont_par = np.zeros((len(contacts), N_LAW_PARAMS))
+    for c, con in enumerate(contacts):
+        for k, key in enumerate(CONTACT_LAW_PARAMS[con.law]):
+            cont_par[c, k] = float(getattr(con, key))
+    acts = [sp.joints[j].actuator for j in joint_names]
+    act = np.array(
+        [
+            (0.0, 0.0, 1.0, 0.0, 0.0) if a is None else (a.K, a.B, a.a_pre, a.t_on, a.t_rise)
+            for a in acts
+        ],
+        dtype=float,
+    ).reshape(len(acts), 5)
+    out = {
+        "link_mass": mass,
+        "link_inertia": np.array([b.inertia for b in bodies], dtype=float),
+        "link_msub": msub,
+        "conn_k1": np.array([c.k1 for c in conns], dtype=float),
+        "conn_k3": np.array([c.k3 for c in conns], dtype=float),
+        "conn_c": np.array([c.damping for c in conns], dtype=float),
+        "cont_par": cont_par,
+        "cont_mu": np.array([c.mu for c in contacts], dtype=float),
+        "cont_vs": np.array([c.v_s for c in contacts], dtype=float),
+    }
+    for j, key in enumerate(("act_K", "act_B", "act_apre", "act_ton", "act_trise")):
+        out[key] = np.ascontiguousarray(act[:, j])
+    return out
+
+
+def _breakpoints(sp, joint_names, packed: Packed) -> tuple[float, ...]:
+    """Times inside the run where a joint torque has a kink: an activation's onset and
+    end of rise (when ``a_pre < 1``), a reference's first and last sample (where its
+    hold begins, the rate jumps)."""
+    bps: set[float] = set()
+    for j, jname in enumerate(joint_names):
+        a = sp.joints[jname].actuator
+        if a is not None and a.a_pre < 1.0:
+            bps.update({float(a.t_on), float(a.t_on + a.t_rise)})
+        n = int(packed.act_nref[j])
+        if n:
+            k = int(packed.act_ref[j])
+            bps.update({float(packed.ref_t[k]), float(packed.ref_t[k + n - 1])})
+    t_end = float(sp.scenario.duration)
+    return tuple(sorted(b for b in bps if 0.0 < b < t_end))
+
+
+def _segment_ends(sp, names, anchors: np.ndarray) -> np.ndarray:
+    """Each segment's far end from its anchor (for drawing): its point ``top``, else its
+    point farthest from the anchor, else ``(length, 0)``."""
+    seg_end = np.zeros((len(names), 2))
+    for i, sname in enumerate(names):
+        seg = sp.segments[sname]
+        anc = (float(anchors[i, 0]), float(anchors[i, 1]))
+        if "top" in seg.points:
+            far = _sub(seg.points["top"], anc)
+        else:
+            rel = [_sub(p, anc) for p in seg.points.values()] or [_ORIGIN]
+            far = max(rel, key=lambda d: float(np.hypot(d[0], d[1])))
+            if float(np.hypot(far[0], far[1])) == 0.0:
+                far = (seg.length, 0.0)
+        seg_end[i] = far
+    return seg_end
 
 
 _ORIGIN = (0.0, 0.0)

@@ -433,7 +433,15 @@ def _numbers_changed(model: Model, data: dict[str, Any]) -> Model | None:
     keep_structure(model.spec, spec, touchdown_speed(model.spec.scenario))
     out = Model(spec=spec, source=model.source, rigid=model.rigid)
     _DERIVED.put(out, "plain", data)
+    _DERIVED.put(out, "numbers of", model)
     return out
+
+
+def numbers_base(model: Model) -> Model | None:
+    """The model that ``model`` was made from by :meth:`Model.with_values` setting only
+    numbers outside the scenario (so the two share their structure, layout and
+    touchdown state), while this process remembers it; else None."""
+    return _DERIVED.peek(model, "numbers of")
 
 
 def _get(data: Any, parts: list[str]) -> Any:
