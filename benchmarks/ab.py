@@ -93,6 +93,19 @@ elif what == "sweep":
     out["with_values_ms"] = med(lambda: m.with_values(sets[next(k) % 800]), 400)
     models = [m.with_values(v) for v in sets[:200]]
     out["compile_ms"] = med(lambda: compile_model(models[next(k) % 200]), 199)
+    # what a worker does: the model, then its compiled arrays (compiled_for: with the
+    # number-only recompile where the tree has it)
+    from wobblingmass.simulate import compiled_for
+    out["with_values_compiled_ms"] = med(
+        lambda: compiled_for(m.with_values(sets[next(k) % 800])), 400)
+    try:  # a task of sample rows, applied by the worker (iter_outcome_batches(parameters=))
+        rows = [pickle.dumps(c) for c in _chunks((m,), [(i, 0, tuple(X[i])) for i in range(800)],
+                rigid=None, options=None, output_interval=1e-4, keep="summary",
+                chunk_size=16, metrics=G, parameters=plan.parameters)]
+        out["row_task_per_landing_ms"] = med(
+            lambda: _run_chunk(pickle.loads(rows[next(k) % len(rows)])), 49) / 16
+    except TypeError:  # before the workers applied the samples
+        out["row_task_per_landing_ms"] = float("nan")
     try:  # the worker's task as it arrives (pickled), per landing
         tasks = [pickle.dumps(c) for c in _chunks((m,), [(i, 0, v) for i, v in enumerate(sets)],
                  rigid=None, options=None, output_interval=1e-4, keep="summary",
@@ -189,9 +202,21 @@ def main(argv=None) -> int:
         ("with_values of that sample (ms)", "sweep", "with_values_ms", None),
         ("compile_model of the new model (ms)", "sweep", "compile_ms", None),
         (
+            "with_values + compiled_for of that sample (ms)",
+            "sweep",
+            "with_values_compiled_ms",
+            None,
+        ),
+        (
             "a 16-landing task of such samples, per landing (ms)",
             "sweep",
             "task_per_landing_ms",
+            None,
+        ),
+        (
+            "a 16-landing task of sample rows, applied by the worker, per landing (ms)",
+            "sweep",
+            "row_task_per_landing_ms",
             None,
         ),
         ("batch throughput, all cores (/s)", "batch", "per_second", None),
