@@ -68,6 +68,8 @@ def prepare(
 #: same Model object again skips compiling it
 COMPILED_CACHE_SIZE = 16
 _COMPILED = IdentityMemo(COMPILED_CACHE_SIZE)
+#: the touchdown energy of the last few compiled models (it sets the energy tolerance)
+_TOUCHDOWN = IdentityMemo(COMPILED_CACHE_SIZE)
 
 
 def compiled_for(model: Model) -> CompiledModel:
@@ -120,7 +122,7 @@ def run_engine(
     t_end = float(compiled.model.spec.scenario.duration)
     e_atol = opt.energy_atol
     if e_atol is None:
-        e_atol = opt.rtol * max(touchdown_energy(compiled), 1.0)
+        e_atol = opt.rtol * max(touchdown_energy(compiled, W), 1.0)
     history = _history(opt.max_steps + 1, compiled.ny)
     bps = np.array(compiled.breakpoints, dtype=float)
     t0 = _time.perf_counter()
@@ -150,9 +152,15 @@ def run_engine(
     return EngineRun(compiled=compiled, dense=dense, stats=stats)
 
 
-def touchdown_energy(compiled: CompiledModel) -> float:
-    """Kinetic + gravitational + elastic energy of the touchdown state (J)."""
-    S = _signals(compiled, np.zeros(1), compiled.y0[None, :], make_work(compiled.packed))
+def touchdown_energy(compiled: CompiledModel, work: Work | None = None) -> float:
+    """Kinetic + gravitational + elastic energy of the touchdown state (J), computed once
+    per compiled model (``work``: scratch for the computation)."""
+    return _TOUCHDOWN.get(compiled, "energy", lambda: _touchdown_energy(compiled, work))
+
+
+def _touchdown_energy(compiled: CompiledModel, work: Work | None) -> float:
+    W = work if work is not None else make_work(compiled.packed)
+    S = _signals(compiled, np.zeros(1), compiled.y0[None, :], W)
     return float(
         S.kinetic[0] + S.potential[0] + S.conn_elastic[0].sum() + S.contact_elastic[0].sum()
     )
