@@ -47,7 +47,9 @@ class Outcome:
     index : int
         Position in the input.
     values : dict
-        The parameter values (dotted path -> value) applied to the base model.
+        The parameter values (dotted path -> value) applied to the base model; for a
+        batch of sample rows (``iter_outcome_batches(parameters=...)``), the
+        parameters' values by name.
     summary : dict or None
         ``Result.summary()`` of the run (None if it failed).
     result : Result or None

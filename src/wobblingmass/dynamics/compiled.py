@@ -425,30 +425,11 @@ def with_numbers(base: CompiledModel, model: Model) -> CompiledModel:
     )
 
 
-#: the fields of :class:`Packed` made by :func:`_numbers`
-NUMBER_FIELDS = (
-    "link_mass",
-    "link_inertia",
-    "link_msub",
-    "conn_k1",
-    "conn_k3",
-    "conn_c",
-    "cont_par",
-    "cont_mu",
-    "cont_vs",
-    "act_K",
-    "act_B",
-    "act_apre",
-    "act_ton",
-    "act_trise",
-)
-
-
 def _numbers(sp, topo, parent: np.ndarray, joint_names) -> dict[str, np.ndarray]:
     """The arrays of the model's numbers that the structure, the layout and the
-    touchdown state do not read: every body's mass and inertia (links in compile order:
-    tree segments, soft bodies, free bodies), subtree masses, the connections',
-    contacts' and actuators' coefficients (:data:`NUMBER_FIELDS`)."""
+    touchdown state do not read, by their :class:`Packed` field: every body's mass and
+    inertia (links in compile order: tree segments, soft bodies, free bodies), subtree
+    masses, the connections', contacts' and actuators' coefficients."""
     bodies = [sp.segments[s].bone for t in topo.trees for s in t.order]
     bodies += [sp.segments[s].soft for s in topo.soft_bodies]
     bodies += [sp.free_bodies[f] for f in topo.free_bodies]
