@@ -102,3 +102,60 @@ def test_tasks_carry_only_their_models_and_share_one_copy_per_process():
     assert _shared_models(pickle.loads(pickle.dumps(first)))[0] is one  # same batch: shared
     assert _shared_models(again)[0] is not one  # another batch: its own copy
     assert one.spec == a.spec
+
+
+@pytest.mark.parametrize(
+    "executor",
+    [wm.SerialExecutor(), wm.ProcessExecutor(max_workers=2)],
+    ids=["serial", "processes"],
+)
+def test_sample_rows_are_applied_by_the_workers(executor):
+    """With ``parameters=``, each parameter set is a sample row that the worker turns
+    into field values: the same landing, to the bit, as applying the row's field values
+    in the caller; the parameters' values by name in ``Outcome.values`` (NaN: left at
+    the base value, not listed); a row the parameter layer refuses is its failed
+    Outcome, with the parameter layer's message."""
+    import math
+
+    from wobblingmass.batch import iter_outcome_batches
+    from wobblingmass.calibration.parameters import (
+        assignments,
+        expand_parameters,
+        parse_parameters,
+    )
+
+    base = wm.load_builtin().with_values({"scenario.duration": 0.02})
+    params = expand_parameters(base, parse_parameters(["mass_ratio.all", "contacts.*.a"]))
+    rows = [(1.1, 3.0e10), (math.nan, 4.0e10), (-1.0, 3.0e10), (0.9, math.nan)]
+    got = {
+        o.index: o
+        for batch in iter_outcome_batches(
+            base, rows, parameters=params, executor=executor, chunk_size=2
+        )
+        for o in batch
+    }
+    assert sorted(got) == [0, 1, 2, 3]
+    assert got[1].values == {"contacts.*.a": 4.0e10}
+    assert got[3].values == {"mass_ratio.all": 0.9}
+    assert not got[2].ok and got[2].error == (
+        f"{base.source}: parameter mass_ratio.all = -1: expected a factor on the bone-to-soft "
+        "mass ratios > 0"
+    )
+    for i in (0, 1, 3):
+        ref = wm.simulate(base.with_values(assignments(base, params, rows[i]))).summary()
+        assert got[i].ok and got[i].summary["peak_vertical_grf_N"] == ref["peak_vertical_grf_N"]
+        assert got[i].summary["solver"]["steps"] == ref["solver"]["steps"]
+
+
+def test_a_pool_forks_from_a_parent_with_the_kernels_loaded():
+    """A local pool loads the compiled kernels in the parent before it forks, so every
+    pool's workers inherit them (else each pool's workers load them from the cache)."""
+    import multiprocessing as mp
+    import sys
+
+    sim = sys.modules["wobblingmass.simulate"]  # (the package's `simulate` is the function)
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("no fork start method here")
+    sim._LOADED = False  # as in a process that has not simulated anything yet
+    out = list(wm.ProcessExecutor(max_workers=2).map_unordered(abs, [-1, -2]))
+    assert sorted(out) == [1, 2] and sim._LOADED
