@@ -81,10 +81,12 @@ def _wait_for_records(folder: Path, proc: subprocess.Popen, k: int, timeout: flo
 SOBOL = [
     "sensitivity", "sobol", "benchmark",
     "--param", "contacts.*.a=2.7e10:4.1e10", "--param", "stiffness.all=0.8:1.2",
-    "-n", "256", "--no-progress", "--no-plot",
+    "-n", "256", "--duration", "0.4", "--no-progress", "--no-plot",
 ]  # fmt: skip
-#: its landings, n (D + 2), of 0.1 s each: long enough (about a second on two workers) to
-#: be killed part-way, past the first writes of its outcomes (at most every 0.05-5 s)
+#: its landings, n (D + 2), of 0.4 s each: long enough (about 4 s on two workers) to be
+#: killed part-way, past the first writes of its outcomes (grouped: the second write comes
+#: 0.05-5 s after the first, 20 times as long as the first took; with landings of 0.1 s,
+#: about a second in all, a sweep ended before it on a fresh CI machine)
 N_SOBOL = 256 * 4
 
 
