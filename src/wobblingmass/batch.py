@@ -7,7 +7,6 @@ but loads the compiled engine only once.  Results come back in input order.
 
 from __future__ import annotations
 
-import math
 import threading
 import uuid
 from collections import OrderedDict
@@ -76,7 +75,8 @@ class _Chunk:
     options: SolverOptions | None
     output_interval: float
     keep_result: bool
-    items: tuple[tuple[int, int, dict[str, float]], ...]  # (index, model index, values)
+    #: (index, model index, values): field values by dotted path, or a sample row (below)
+    items: tuple[tuple[int, int, Any], ...]
     record_all: bool = False  # record any exception of a run, not only wobblingmass errors
     metrics: tuple[str, ...] | None = None  # the outcomes needed (None: all)
     model_keys: tuple[str, ...] = ()  # one per model: the same model in every task of a batch
@@ -183,11 +183,11 @@ def _run_item(chunk: _Chunk, model: Model, index: int, values: Mapping[str, floa
 def _run_row(chunk: _Chunk, model: Model, index: int, row: Sequence[float]) -> Outcome:
     """One sample row of ``chunk.parameters``: its Outcome holds the parameters' values
     by name (NaN ones left out), and the row's ``ModelError``, if any, as its error."""
-    from wobblingmass.calibration.parameters import assignments
+    from wobblingmass.calibration.parameters import assignments, named_values
 
     params = chunk.parameters
     assert params is not None
-    named = {p.name: float(v) for p, v in zip(params, row, strict=True) if not math.isnan(v)}
+    named = named_values(params, row)
     try:
         values = assignments(model, params, row)
     except ModelError as exc:

@@ -51,7 +51,12 @@ from wobblingmass._version import __version__
 from wobblingmass.analysis.metrics import flat_metrics
 from wobblingmass.analysis.outcome_store import OUTCOMES_FILE, OutcomeStore, stored_metrics
 from wobblingmass.batch import Outcome, iter_outcome_batches
-from wobblingmass.calibration.parameters import Parameter, assignments, parse_parameters
+from wobblingmass.calibration.parameters import (
+    Parameter,
+    assignments,
+    named_values,
+    parse_parameters,
+)
 from wobblingmass.errors import DataError, ModelError
 from wobblingmass.execution import DaskExecutor, Executor, default_executor
 from wobblingmass.model import Model
@@ -140,10 +145,7 @@ class SweepPlan:
 
     def values(self, index: int) -> dict[str, float]:
         """The parameter values of one sample (parameters left at base are omitted)."""
-        row = self.samples[index]
-        return {
-            p.name: float(v) for p, v in zip(self.parameters, row, strict=True) if not math.isnan(v)
-        }
+        return named_values(self.parameters, self.samples[index])
 
     def assignments(self, index: int) -> dict[str, float]:
         """The concrete model field values of one sample (raises ``ModelError`` if invalid)."""

@@ -577,6 +577,12 @@ def check_disjoint(model: Model, params: Sequence[Parameter]) -> None:
             owner[path] = p.name
 
 
+def named_values(params: Sequence[Parameter], row: Sequence[float]) -> dict[str, float]:
+    """One sample row (one value per parameter) by parameter name, the NaN ones (left at
+    the base model's value) left out."""
+    return {p.name: float(v) for p, v in zip(params, row, strict=True) if not math.isnan(v)}
+
+
 def assignments(
     model: Model, params: Sequence[Parameter], values: Sequence[float] | Mapping[str, float]
 ) -> dict[str, float]:

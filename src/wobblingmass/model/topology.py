@@ -130,7 +130,7 @@ def _resolve(spec: Any) -> Topology:
         if seg.soft is None:
             continue
         for cname, conn in seg.soft.connections.items():
-            path = f"segments.{sname}.soft.connections.{cname}"
+            path = _soft_connection_path(sname, cname)
             if conn.bone_point not in seg.points:
                 problems.append(
                     f"{path}.bone_point = {conn.bone_point!r}: expected a point of segment "
@@ -143,7 +143,7 @@ def _resolve(spec: Any) -> Topology:
                 ConnectionRef(f"{sname}.{cname}", path, a, b, conn.k1, conn.k3, conn.damping)
             )
     for cname, conn in spec.connections.items():
-        path = f"connections.{cname}"
+        path = _body_connection_path(cname)
         ends = []
         for end in ("a", "b"):
             body = getattr(conn, f"body_{end}")
@@ -416,17 +416,27 @@ def coordinate_names(topo: Topology) -> list[str]:
     return names
 
 
+def _soft_connection_path(segment: str, name: str) -> str:
+    """Where a soft-tissue connection is written in the model file (``ConnectionRef.path``)."""
+    return f"segments.{segment}.soft.connections.{name}"
+
+
+def _body_connection_path(name: str) -> str:
+    """Where a connection between two bodies is written in the model file."""
+    return f"connections.{name}"
+
+
 def keep_structure(old: Any, new: Any, v_down: float) -> None:
     """Give ``new``, a spec that differs from ``old`` only in numbers that neither the
     structure nor the touchdown state reads but the connections' coefficients (none in
     the scenario, no point, no COM), ``old``'s resolved structure with the connections'
     coefficients read from ``new``, and ``old``'s touchdown state at ``v_down``."""
     topo = resolve(old)
-    conns = {f"connections.{c}": conn for c, conn in new.connections.items()}
+    conns = {_body_connection_path(c): conn for c, conn in new.connections.items()}
     for sname, seg in new.segments.items():
         if seg.soft is not None:
             for c, conn in seg.soft.connections.items():
-                conns[f"segments.{sname}.soft.connections.{c}"] = conn
+                conns[_soft_connection_path(sname, c)] = conn
     renewed = tuple(
         ConnectionRef(r.name, r.path, r.a, r.b, c.k1, c.k3, c.damping)
         for r, c in ((r, conns[r.path]) for r in topo.connections)
