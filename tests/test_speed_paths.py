@@ -6,7 +6,9 @@
 * the integrator's settings record, result and status values;
 * Jacobian reuse across steps cuts the Jacobians (a work counter) and keeps the
   accuracy bars against the tight-tolerance solution: peak vertical GRF within
-  0.1 %, GRF curves within 0.01 BW, energy residual below 1e-4 of touchdown energy.
+  0.1 %, GRF curves within 0.01 BW, energy residual below 1e-4 of touchdown energy;
+* the default settings keep those bars on landings drawn at random (people, scenarios,
+  heel and soft-tissue parameters, drop heights; ``benchmarks/accuracy.py --random``).
 """
 
 from __future__ import annotations
@@ -136,6 +138,27 @@ def test_accuracy_bars_against_the_tight_solution(benchmark_model, options):
         assert r.solver.jacobians < 0.8 * default.solver.jacobians
     else:
         assert r.solver.jacobians == r.solver.steps  # a fresh Jacobian every step
+
+
+def _accuracy_harness():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "accuracy.py"
+    spec = importlib.util.spec_from_file_location("wm_accuracy_harness", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_default_settings_keep_the_bars_on_random_landings():
+    acc = _accuracy_harness()
+    for label, m in acc.random_landings(8, seed=0):
+        ref = wm.simulate(m, options=REFERENCE_OPTIONS)
+        e = acc.errors(wm.simulate(m), ref)
+        assert e["peak_pct"] < 0.1, label
+        assert e["grf_BW"] < 0.01, label
+        assert e["energy"] < 1e-4, label
 
 
 def test_top_level_help_imports_no_subcommand_and_matches_the_full_parser():
