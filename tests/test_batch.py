@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import pytest
@@ -151,11 +152,42 @@ def test_a_pool_forks_from_a_parent_with_the_kernels_loaded():
     """A local pool loads the compiled kernels in the parent before it forks, so every
     pool's workers inherit them (else each pool's workers load them from the cache)."""
     import multiprocessing as mp
-    import sys
 
-    sim = sys.modules["wobblingmass.simulate"]  # (the package's `simulate` is the function)
+    sim = importlib.import_module("wobblingmass.simulate")  # (wm.simulate is the function)
     if "fork" not in mp.get_all_start_methods():
         pytest.skip("no fork start method here")
     sim._LOADED = False  # as in a process that has not simulated anything yet
     out = list(wm.ProcessExecutor(max_workers=2).map_unordered(abs, [-1, -2]))
     assert sorted(out) == [1, 2] and sim._LOADED
+
+
+_WARM_UPS: list[int] = []
+
+
+def _counting_warm_up() -> None:
+    _WARM_UPS.append(1)
+
+
+def _worker_state(_):
+    import sys
+
+    sim = sys.modules["wobblingmass.simulate"]
+    return len(_WARM_UPS), sim._LOADED, sim._SUMMARIES_LOADED
+
+
+def test_forked_workers_run_no_warm_up_landing_and_inherit_the_summary_kernels(monkeypatch):
+    """A forked worker has what its parent loaded before the pool started: the full
+    path's kernels and the summary-only path's (``warm_up_summaries``); it runs no
+    warm-up landing of its own (that cost each worker 5-10 ms a pool, and loading the
+    summary kernels 30-50 ms)."""
+    import multiprocessing as mp
+
+    sim = importlib.import_module("wobblingmass.simulate")
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("no fork start method here")
+    monkeypatch.setattr(sim, "_SUMMARIES_LOADED", False)
+    wm.simulate(wm.load_builtin(), duration=1e-3)  # the parent has the full path's kernels
+    monkeypatch.setattr(sim, "warm_up", _counting_warm_up)
+    out = list(wm.ProcessExecutor(max_workers=2).map_unordered(_worker_state, [0, 1]))
+    assert out == [(0, True, True)] * 2
+    assert sim._SUMMARIES_LOADED  # loaded by the parent, before it forked

@@ -86,12 +86,16 @@ def _die_with_parent(parent_pid: int, pdeathsig: bool) -> None:
 
 
 def _warm_up(parent_pid: int | None = None, pdeathsig: bool = True) -> None:
-    """Start a new worker: tie it to its parent, then load the compiled kernels (numba's cache)."""
+    """Start a new worker: tie it to its parent, then load the compiled kernels (numba's
+    cache) unless it has them: a forked worker inherits the ones its parent loaded
+    (:meth:`ProcessExecutor.map_unordered` loads them before the pool starts), and the
+    warm-up landing again cost each worker 5-10 ms per pool."""
     if parent_pid is not None:
         _die_with_parent(parent_pid, pdeathsig)
-    from wobblingmass.simulate import warm_up
+    from wobblingmass.simulate import _ensure_loaded, warm_up_summaries
 
-    warm_up()
+    _ensure_loaded()
+    warm_up_summaries()
 
 
 @dataclass(frozen=True)
@@ -118,10 +122,12 @@ class ProcessExecutor:
         ctx = mp.get_context(method)
         if method == "fork":
             # load the kernels here once, so that every pool's workers inherit them (each
-            # worker of each pool loaded them from numba's cache: 0.4 s a pool on 2 cores)
-            from wobblingmass.simulate import _ensure_loaded
+            # worker of each pool loaded them from numba's cache: 0.4 s a pool on 2 cores,
+            # and the summary-only path's another 30-50 ms a worker)
+            from wobblingmass.simulate import _ensure_loaded, warm_up_summaries
 
             _ensure_loaded()
+            warm_up_summaries()
         it = iter(tasks)
         import threading
 

@@ -466,3 +466,22 @@ def warm_up() -> None:
     global _LOADED
     _LOADED = True  # set first: the warm-up landing itself goes through run_engine
     simulate(None, duration=1e-3, output_interval=5e-4)
+
+
+_SUMMARIES_LOADED = False
+
+
+def warm_up_summaries() -> None:
+    """Load the summary-only path's own kernels once per process (:func:`summarise`'s:
+    every outcome, GRF outcomes only, the RMS against a measured GRF), with 1 ms
+    benchmark landings.  A pool's parent calls it before it forks, so that its workers
+    inherit them: each forked worker of each pool loaded them from numba's cache on
+    its first landing, 30-50 ms.  Not part of :func:`warm_up`, which every process that
+    simulates runs (``wobblingmass simulate`` needs none of these)."""
+    global _SUMMARIES_LOADED
+    if _SUMMARIES_LOADED:
+        return
+    _SUMMARIES_LOADED = True
+    grf = (np.array([0.0, 1e-3]), np.zeros(2))
+    for metrics in (None, ("peak_vertical_grf_N",)):
+        simulate_summary(None, duration=1e-3, output_interval=5e-4, grf_data=grf, metrics=metrics)
