@@ -122,6 +122,14 @@ elif what == "batch":
     wm.simulate_many(m, sets[:8])
     t = time.perf_counter(); wm.simulate_many(m, sets); el = time.perf_counter() - t
     out["per_second"] = n / el
+    # GRF outcomes only: batches of 100 (a pool's start-up weighs) and of 1000, medians
+    G = ("peak_vertical_grf_N",)
+    for size, reps in ((100, 7), (1000, 3)):
+        rates = []
+        for _ in range(reps):
+            t = time.perf_counter(); wm.simulate_many(m, sets[:size], metrics=G)
+            rates.append(size / (time.perf_counter() - t))
+        out[f"grf_{size}_per_second"] = float(np.median(rates))
 print(json.dumps(out))
 """
 
@@ -225,6 +233,13 @@ def main(argv=None) -> int:
             None,
         ),
         ("batch throughput, all cores (/s)", "batch", "per_second", None),
+        ("batch of 100, GRF outcomes only, median of 7 (/s)", "batch", "grf_100_per_second", None),
+        (
+            "batch of 1000, GRF outcomes only, median of 3 (/s)",
+            "batch",
+            "grf_1000_per_second",
+            None,
+        ),
         ("`wobblingmass --help` (s)", "cli", "help_s", None),
         ("`wobblingmass simulate --no-plot` (s)", "cli", "simulate_no_plot_s", None),
         ("`wobblingmass simulate` with figure (s)", "cli", "simulate_s", None),
