@@ -140,25 +140,40 @@ def test_accuracy_bars_against_the_tight_solution(benchmark_model, options):
         assert r.solver.jacobians == r.solver.steps  # a fresh Jacobian every step
 
 
-def _accuracy_harness():
+def _harness(name: str):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "accuracy.py"
-    spec = importlib.util.spec_from_file_location("wm_accuracy_harness", path)
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"wm_{name}_harness", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
 
 
 def test_default_settings_keep_the_bars_on_random_landings():
-    acc = _accuracy_harness()
+    acc = _harness("accuracy")
     for label, m in acc.random_landings(8, seed=0):
         ref = wm.simulate(m, options=REFERENCE_OPTIONS)
         e = acc.errors(wm.simulate(m), ref)
         assert e["peak_pct"] < 0.1, label
         assert e["grf_BW"] < 0.01, label
         assert e["energy"] < 1e-4, label
+
+
+def test_a_python_copy_of_the_step_control_takes_the_compiled_integrators_steps():
+    """benchmarks/methods.py re-implements the step control in Python (numpy stages, the
+    engine's right-hand side and force check): with ROS34PW2 and the engine's Jacobian
+    it must take the compiled kernel's steps at the same times, or its method study
+    says nothing about the engine."""
+    methods = _harness("methods")
+    m = wm.load_builtin()
+    pb = methods.Problem(m)
+    r = methods.integrate(pb, methods.ros34pw2(), jac="approx")
+    eng = wm.simulate(m)
+    assert (r["steps"], r["rejected"]) == (eng.solver.steps, eng.solver.rejected)
+    assert np.abs(r["T"] - eng.dense.t).max() < 1e-9
+    assert np.abs(r["Y"] - eng.dense.y).max() < 1e-7 * np.abs(eng.dense.y).max()
 
 
 def test_top_level_help_imports_no_subcommand_and_matches_the_full_parser():
