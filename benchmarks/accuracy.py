@@ -16,8 +16,8 @@ of each GRF component over the 0.1 ms samples (BW) and the largest energy residu
 person and scenario, heel stiffness ``a`` x0.3-3, soft-tissue ``k1`` x0.3-3 and damping
 x0.5-2 (log-uniform), drop height 0.15-0.7 m, one in five all rigid.  Besides the bars
 it reports the joint forces (BW) and the soft-tissue displacements (mm), and the
-landings with the largest GRF differences.  ``--settings rtol,atol,force_tol`` (repeat
-it) adds settings to compare with the default on the same landings.
+landings with the largest GRF differences.  ``--settings rtol,atol,force_tol[,method]``
+(repeat it) adds settings to compare with the default on the same landings.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ def compare(cases, title: str, extra: list[wm.SolverOptions]) -> int:
     against ``REFERENCE_OPTIONS``: one row per settings of the worst (and 95th
     percentile) differences, then the landings with the default's largest GRF ones."""
     settings = {"default": NOW} | {
-        f"rtol {o.rtol:g}, atol {o.atol:g}, force_tol {o.force_tol:g}": o for o in extra
+        f"{o.method}, rtol {o.rtol:g}, atol {o.atol:g}, force_tol {o.force_tol:g}": o for o in extra
     }
     rows: dict[str, list[tuple[str, dict]]] = {k: [] for k in settings}
     n = 0
@@ -171,15 +171,17 @@ def main(argv=None) -> int:
         "--settings",
         action="append",
         default=[],
-        metavar="RTOL,ATOL,FORCE_TOL",
+        metavar="RTOL,ATOL,FORCE_TOL[,METHOD]",
         help="settings to compare with the default, on the random landings or on the "
         "fifteen (then in the table of --random instead of the before/now one; repeatable)",
     )
     args = ap.parse_args(argv)
     extra = []
     for text in args.settings:
-        rtol, atol, ft = (float(x) for x in text.split(","))
-        extra.append(wm.SolverOptions(rtol=rtol, atol=atol, force_tol=ft))
+        fields = text.split(",")
+        rtol, atol, ft = (float(x) for x in fields[:3])
+        method = fields[3] if len(fields) > 3 else wm.SolverOptions().method
+        extra.append(wm.SolverOptions(rtol=rtol, atol=atol, force_tol=ft, method=method))
     if args.random:
         return compare(
             random_landings(args.random, args.seed), f"random landings (seed {args.seed})", extra

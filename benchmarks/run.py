@@ -409,6 +409,11 @@ def main(argv=None) -> int:
             "default + Jacobian reuse (age 10, drift 0.05)",
             wm.SolverOptions(max_jacobian_age=10, jacobian_drift=0.05),
         ),
+        ("rodas4 (exact Jacobian), default tolerances", wm.SolverOptions(method="rodas4")),
+        (
+            "rodas4, rtol 1e-3, atol 3e-6, force_tol 3e-3",
+            wm.SolverOptions(method="rodas4", rtol=1e-3, atol=3e-6, force_tol=3e-3),
+        ),
     ]
     acc = accuracy(settings, runs)
     print(

@@ -11,6 +11,9 @@ from wobblingmass.errors import ModelError
 #: this light module, so the command line's parser can show it without the engine
 DEFAULT_OUTPUT_INTERVAL = 1e-4
 
+#: the integration methods (``SolverOptions.method``; ``dynamics.integrator.TABLEAUX``)
+METHODS = ("ros34pw2", "rodas4")
+
 
 @dataclass(frozen=True)
 class SolverOptions:
@@ -50,6 +53,11 @@ class SolverOptions:
     hold_step_below : float
         Keep the step size (and the factorised iteration matrix) while the
         controller would grow it by less than this factor (1.0: never hold).
+    method : str
+        ``"ros34pw2"`` (default): ROS34PW2, four stages, order 3, a W-method with the
+        force laws' Jacobian.  ``"rodas4"``: RODAS4 (Hairer and Wanner), six stages,
+        order 4, with the exact Jacobian (the force laws' and the inverse dynamics'
+        partials); it needs a fresh Jacobian every step (``max_jacobian_age = 1``).
     """
 
     rtol: float = 3e-4
@@ -64,8 +72,22 @@ class SolverOptions:
     max_jacobian_age: int = 1
     jacobian_drift: float = 0.0
     hold_step_below: float = 1.0
+    method: str = "ros34pw2"
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ModelError(
+                "SolverOptions",
+                [f"method = {self.method!r}: expected one of {', '.join(METHODS)}"],
+            )
+        if self.method == "rodas4" and self.max_jacobian_age != 1:
+            raise ModelError(
+                "SolverOptions",
+                [
+                    f"max_jacobian_age = {self.max_jacobian_age!r}: method 'rodas4' needs a "
+                    "fresh Jacobian every step (1)"
+                ],
+            )
         checks = {
             "rtol": (self.rtol, 0.0, 0.1),
             "atol": (self.atol, 0.0, 1.0),
@@ -116,6 +138,7 @@ class SolverOptions:
             max_jacobian_age=self.max_jacobian_age,
             jacobian_drift=self.jacobian_drift,
             hold_step_below=self.hold_step_below,
+            method=self.method,
         )
 
 

@@ -15,6 +15,7 @@ from wobblingmass.dynamics.compiled import CompiledModel, compile_model, with_nu
 from wobblingmass.dynamics.eom import Work, make_work
 from wobblingmass.dynamics.integrator import (
     STATUS_MESSAGES,
+    TABLEAUX,
     Counter,
     History,
     Status,
@@ -127,7 +128,7 @@ def run_engine(
     bps = np.array(compiled.breakpoints, dtype=float)
     t0 = _time.perf_counter()
     settings = step_settings(opt, e_atol, t_end, compiled.body_weight)
-    out = integrate(P, W, compiled.y0, 0.0, t_end, bps, settings, history)
+    out = integrate(P, W, compiled.y0, 0.0, t_end, bps, settings, history, TABLEAUX[opt.method])
     wall = _time.perf_counter() - t0
     if out.status != Status.OK:
         reason = STATUS_MESSAGES.get(out.status, f"integrator status {out.status}")

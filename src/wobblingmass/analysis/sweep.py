@@ -170,7 +170,7 @@ class SweepPlan:
                 "settings": dict(self.settings),
                 "model": self.model.to_dict(),
                 "rigid": list(self.model.rigid),
-                "options": dataclasses.asdict(self.options),
+                "options": _options_identity(self.options),
                 "output_interval": self.output_interval,
                 "n_samples": self.n,
                 "samples_sha256": hashlib.sha256(self.samples_csv().encode()).hexdigest(),
@@ -178,6 +178,16 @@ class SweepPlan:
                 **({} if self.metrics is None else {"metrics": list(self.metrics)}),
             }
         )
+
+
+def _options_identity(options: SolverOptions) -> dict[str, Any]:
+    """The solver options of a sweep's identity; the integration method only when it is
+    not the default, so that the identity of every sweep from before the option is
+    unchanged (and resumes)."""
+    d = dataclasses.asdict(options)
+    if d["method"] == SolverOptions().method:
+        del d["method"]
+    return d
 
 
 @dataclass(frozen=True, eq=False)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from wobblingmass.options import SolverOptions
+from wobblingmass.options import METHODS, SolverOptions
 
 
 def add_model_argument(p: argparse.ArgumentParser) -> None:
@@ -38,11 +38,22 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--max-steps", type=int, default=d.max_steps, help=f"step limit (default {d.max_steps})"
     )
+    g.add_argument(
+        "--integrator",
+        choices=METHODS,
+        default=d.method,
+        help="integration method (SolverOptions.method): ros34pw2 (order 3, the force "
+        f"laws' Jacobian) or rodas4 (order 4, the exact Jacobian) (default {d.method})",
+    )
 
 
 def solver_options(args: argparse.Namespace) -> SolverOptions:
     return SolverOptions(
-        rtol=args.rtol, atol=args.atol, force_tol=args.force_tol, max_steps=args.max_steps
+        rtol=args.rtol,
+        atol=args.atol,
+        force_tol=args.force_tol,
+        max_steps=args.max_steps,
+        method=args.integrator,
     )
 
 

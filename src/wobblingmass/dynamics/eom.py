@@ -27,6 +27,7 @@ from wobblingmass.dynamics.forces import (
     FASTMATH,
     actuator_torque,
     connection_force,
+    contact_elastic_slope,
     contact_force,
     reference_angle,
 )
@@ -498,6 +499,158 @@ def _accumulate(W, m, Kmat, Cmat, kxx, kxy, kyx, kyy, cxx, cxy, cyx, cyy, fx, fy
             Cmat[ia, ib] += ax * H[b, 0] + ay * H[b, 1]
         if W.jrot[a] != 0.0:
             Kmat[ia, ia] -= W.jlev[a, 0] * fx + W.jlev[a, 1] * fy
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def inertial_jacobian(P, W, v, a, Kmat, Cmat):
+    """Complete :func:`force_jacobian`'s ``Kmat``, ``Cmat`` to the exact Jacobian.
+
+    The equations of motion are ``ID(q, v, a) = Q(t, q, v)`` with the inverse dynamics
+    ``ID = M(q) a - Q_v(q, v)`` (``Q_v``: the velocity-product terms the right-hand side
+    adds at each COM) and ``Q`` the generalised forces of :func:`force_jacobian`.  At the
+    accelerations ``a`` of the state, ``da/dq = M^-1 (dQ/dq - dID/dq)`` and ``da/dv =
+    M^-1 (dQ/dv - dID/dv)``: this subtracts ``dID/dq`` and ``dID/dv`` (``W`` holds the
+    state's kinematics).  Only the segment trees' links contribute (a one-link body
+    anchored at its COM has a constant mass matrix and no velocity-product term).
+
+    With absolute angles, link ``i``'s COM is ``r_i = base + sum_j l_ij`` over the links
+    ``j`` of its path to the root, ``l_ij`` its COM lever ``wc_i`` for ``j = i`` and
+    else the joint vector ``Lw`` of ``j``'s child on the path, each turning with
+    ``theta_j`` alone (``dl_ij/dtheta_j = E l_ij``, ``E`` the quarter turn).  So
+    ``ID_k = sum_i m_i (dr_i/dq_k) . rdd_i (+ I_i alpha_i)`` with
+    ``rdd_i = a_base + sum_j (alpha_j E l_ij - omega_j^2 l_ij)``, and
+
+    * ``dID_k/dtheta_j = sum_i m_i [(E l_ik) . drdd_i/dtheta_j - [j = k] l_ik . rdd_i]``,
+      ``drdd_i/dtheta_j = -alpha_j l_ij - omega_j^2 E l_ij``;
+    * ``dID_k/domega_j = sum_i m_i (dr_i/dq_k) . (-2 omega_j l_ij)``;
+
+    for ``k`` an angle on ``i``'s path (``dr_i/dtheta_k = E l_ik``) or the base's x and y
+    (``e_x``, ``e_y``).  Checked against finite differences of :func:`rhs` (tests).
+    """
+    for i in range(P.n_tree_links):
+        m = P.link_mass[i]
+        # the COM's acceleration, walking the path from the link to its root
+        rx = 0.0
+        ry = 0.0
+        j = i
+        lx = W.wc[i, 0]
+        ly = W.wc[i, 1]
+        while True:
+            qa = P.link_qa[j]
+            al = a[qa]
+            om2 = v[qa] * v[qa]
+            rx += -al * ly - om2 * lx
+            ry += al * lx - om2 * ly
+            p = P.link_parent[j]
+            if p < 0:
+                break
+            lx = W.Lw[j, 0]
+            ly = W.Lw[j, 1]
+            j = p
+        kx = P.link_qx[j]
+        rx += a[kx]
+        ry += a[kx + 1]
+        # the partials, column theta_j (or omega_j) for each link j on the path
+        j = i
+        ljx = W.wc[i, 0]
+        ljy = W.wc[i, 1]
+        while True:
+            qj = P.link_qa[j]
+            al = a[qj]
+            om = v[qj]
+            dqx = -al * ljx + om * om * ljy
+            dqy = -al * ljy - om * om * ljx
+            dvx = -2.0 * om * ljx
+            dvy = -2.0 * om * ljy
+            Kmat[kx, qj] -= m * dqx
+            Kmat[kx + 1, qj] -= m * dqy
+            Cmat[kx, qj] -= m * dvx
+            Cmat[kx + 1, qj] -= m * dvy
+            k = i
+            lkx = W.wc[i, 0]
+            lky = W.wc[i, 1]
+            while True:
+                qk = P.link_qa[k]
+                Kmat[qk, qj] -= m * (lkx * dqy - lky * dqx)
+                Cmat[qk, qj] -= m * (lkx * dvy - lky * dvx)
+                if k == j:
+                    Kmat[qk, qj] += m * (lkx * rx + lky * ry)
+                pk = P.link_parent[k]
+                if pk < 0:
+                    break
+                lkx = W.Lw[k, 0]
+                lky = W.Lw[k, 1]
+                k = pk
+            pj = P.link_parent[j]
+            if pj < 0:
+                break
+            ljx = W.Lw[j, 0]
+            ljy = W.Lw[j, 1]
+            j = pj
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _power_row(W, JE, r, m, nq, p_y, p_xd, p_yd):
+    """Add to row ``r`` of ``JE`` a point power's partials from those with respect to
+    the point's height ``p_y`` and velocity ``p_xd``, ``p_yd`` (the point Jacobian's
+    ``m`` columns in ``W``: ``dr/dq = jval``, ``dr_dot/dq = jdot``, ``dr_dot/dv = jval``)."""
+    for b in range(m):
+        k = W.jidx[b]
+        JE[r, k] += p_y * W.jval[b, 1] + p_xd * W.jdot[b, 0] + p_yd * W.jdot[b, 1]
+        JE[r, nq + k] += p_xd * W.jval[b, 0] + p_yd * W.jval[b, 1]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def power_jacobian(P, t, y, W, JE):
+    """``JE = d(power)/d(q, v)``: the rows of the energy integrals in the exact Jacobian
+    (the powers of :func:`rhs`, in the state layout's order).  ``W`` holds ``y``'s
+    kinematics.  A W-method can leave these rows out (the integrals feed nothing
+    back); a method that needs the exact Jacobian loses its order in them without."""
+    nq = W.Q.shape[0]
+    q = y[:nq]
+    v = y[nq : 2 * nq]
+    for r in range(JE.shape[0]):
+        for k in range(2 * nq):
+            JE[r, k] = 0.0
+    nk = P.cont_link.shape[0]
+    for c in range(nk):
+        i, wx, wy, _rx, ry, rxd, ryd, ft, fn, en, dft_dy, dft_dxd, dft_dyd, dfn_dy, dfn_dyd = (
+            eval_contact(P, W, v, c)
+        )
+        if ry >= 0.0:
+            continue  # no contact: no power, no partials
+        den_dy = -contact_elastic_slope(P.cont_law[c], P.cont_par, c, -ry, en)
+        m = _link_point_jac(P, W, v, i, wx, wy, 0, 1.0)
+        # normal damping: (fn - en) (-ryd); friction: -ft rxd
+        _power_row(W, JE, 2 * c, m, nq, -(dfn_dy - den_dy) * ryd, 0.0, -dfn_dyd * ryd - (fn - en))
+        _power_row(W, JE, 2 * c + 1, m, nq, -dft_dy * rxd, -dft_dxd * rxd - ft, -dft_dyd * rxd)
+    e0 = 2 * nk
+    ncn = P.conn_la.shape[0]
+    for c in range(ncn):
+        la, lb, awx, awy, bwx, bwy, _dx, _dy, ddx, ddy, _fx, _fy, _ke = eval_connection(P, W, v, c)
+        cc2 = 2.0 * P.conn_c[c]
+        m = _link_point_jac(P, W, v, lb, bwx, bwy, 0, 1.0)
+        m = _link_point_jac(P, W, v, la, awx, awy, m, -1.0)
+        r = e0 + c
+        # c |d_dot|^2, d_dot = r_dot_b - r_dot_a (the columns of a carry the sign -1)
+        for b in range(m):
+            k = W.jidx[b]
+            JE[r, k] += cc2 * (ddx * W.jdot[b, 0] + ddy * W.jdot[b, 1])
+            JE[r, nq + k] += cc2 * (ddx * W.jval[b, 0] + ddy * W.jval[b, 1])
+    e0 += ncn
+    nj = P.act_K.shape[0]
+    for j in range(nj):
+        _phi, phid, tau, a = eval_actuator(P, t, q, v, j)
+        # tau phid, tau = a (K (ref - phi) + B (refd - phid)), phi = q_p - q_d
+        dp_dphi = -a * P.act_K[j] * phid
+        dp_dphid = -a * P.act_B[j] * phid + tau
+        kp = P.link_qa[P.act_p[j]]
+        kd = P.link_qa[P.act_d[j]]
+        r = e0 + j
+        JE[r, kp] += dp_dphi
+        JE[r, kd] -= dp_dphi
+        JE[r, nq + kp] += dp_dphid
+        JE[r, nq + kd] -= dp_dphid
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)

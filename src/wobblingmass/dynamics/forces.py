@@ -89,6 +89,18 @@ def contact_normal(law, p, c, delta, ddelta):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
+def contact_elastic_slope(law, p, c, delta, e):
+    """``de/d(delta)`` of :func:`contact_normal`'s elastic part ``e`` at ``delta > 0``."""
+    if law == LAW_BENCHMARK:
+        return p[c, 1] * e / delta
+    if law == LAW_LIU_NIGG:
+        return p[c, 2] * e / delta
+    if law == LAW_LINEAR:
+        return p[c, 0]
+    return 1.5 * e / delta
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy", _nrt=False)
 def contact_force(law, p, c, y, xd, yd, mu, vs):
     """Ground contact at a point at height ``y`` (m) moving at ``(xd, yd)`` (m/s).
 

@@ -35,11 +35,14 @@ from wobblingmass.dynamics.eom import (
     contact_links_end,
     eval_contact,
     force_jacobian,
+    inertial_jacobian,
     kinematics_upto,
     link_point,
+    power_jacobian,
     rhs,
 )
 from wobblingmass.dynamics.forces import FASTMATH
+from wobblingmass.options import METHODS
 
 # --- ROS34PW2 in the classical form (alpha, Gamma, b, b_hat) -----------------
 _GAMMA = 4.3586652150845900e-01
@@ -179,7 +182,7 @@ ERROR_FLOOR = 1e-10
 
 
 class Tableau(NamedTuple):
-    """ROS34PW2 in the transformed form (see :func:`transformed_tableau`)."""
+    """A Rosenbrock method in the transformed form (see :func:`transformed_tableau`)."""
 
     a: np.ndarray  # (s, s)
     c: np.ndarray  # (s, s)
@@ -188,9 +191,64 @@ class Tableau(NamedTuple):
     ct: np.ndarray  # (s,) stage times / h
     gamma: float
     d: np.ndarray  # (3, s) dense output: the theta^(j+1) coefficient is sum_i d[j, i] U_i
+    #: the step controller's exponent, -1 / (p + 1) with p the embedded solution's order
+    error_exponent: float
+    #: the method keeps its order only with the exact Jacobian (not a W-method): the
+    #: force Jacobian then gets the inverse dynamics' own partials (eom.inertial_jacobian)
+    exact_jacobian: bool
 
 
-TABLEAU = Tableau(*transformed_tableau())
+#: ROS34PW2, the default (``SolverOptions.method = "ros34pw2"``)
+TABLEAU = Tableau(*transformed_tableau(), ERROR_EXPONENT, False)
+
+
+def rodas4_tableau() -> Tableau:
+    """RODAS4 of Hairer and Wanner ("Solving ODEs II", section VI.4; their code
+    ``rodas.f``, METH = 1): six stages, order 4 with an embedded order-3 solution,
+    stiffly accurate and L-stable, in the transformed form (``y_new = y + sum m_i U_i``,
+    error ``U_6``).  Not a W-method: it keeps its order only with the exact Jacobian.
+    Dense output (order 3, ``rodas.f``'s CONTRO): ``y(theta) = (1 - theta) y0 +
+    theta (y1 + (1 - theta) (k1 + theta k2))`` with ``k1 = sum h2_i U_i`` and ``k2 = sum
+    h3_i U_i``, i.e. the theta, theta^2, theta^3 coefficients ``m + h2``, ``h3 - h2`` and
+    ``-h3`` (coefficients as transcribed in OrdinaryDiffEq.jl's ``Rodas4Tableau``)."""
+    s = 6
+    a = np.zeros((s, s))
+    c = np.zeros((s, s))
+    a[1, 0] = 1.544
+    a[2, :2] = [0.9466785280815826, 0.2557011698983284]
+    a[3, :3] = [3.314825187068521, 2.896124015972201, 0.9986419139977817]
+    a[4, :4] = [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950]
+    a[5, :4] = a[4, :4]
+    a[5, 4] = 1.0
+    c[1, 0] = -5.6688
+    c[2, :2] = [-2.430093356833875, -0.2063599157091915]
+    c[3, :3] = [-0.1073529058151375, -9.594562251023355, -20.47028614809616]
+    c[4, :4] = [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160]
+    c[5, :5] = [
+        8.083246795921522,
+        -7.981132988064893,
+        -31.52159432874371,
+        16.31930543123136,
+        -6.058818238834054,
+    ]
+    m = np.array([*a[4, :4], 1.0, 1.0])
+    e = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    ct = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
+    h2 = np.array(
+        [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823,
+         1.025137723295662, 0.0]
+    )  # fmt: skip
+    h3 = np.array(
+        [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
+         -6.594389125716872, 0.0]
+    )  # fmt: skip
+    d = np.ascontiguousarray(np.array([m + h2, h3 - h2, -h3]))
+    return Tableau(a, c, m, e, ct, 0.25, d, -1.0 / 4.0, True)
+
+
+#: the methods by ``SolverOptions.method`` (its names: ``options.METHODS``)
+TABLEAUX = {"ros34pw2": TABLEAU, "rodas4": rodas4_tableau()}
+assert tuple(TABLEAUX) == METHODS
 #: polynomial terms of the dense output (theta, theta^2, theta^3)
 DENSE_TERMS = TAB_D.shape[0]
 
@@ -278,6 +336,7 @@ class Scratch(NamedTuple):
     k_now: np.ndarray  # (nk,) contact stiffness now / at the Jacobian
     k_jac: np.ndarray
     fk: np.ndarray  # (nk, 2) contact forces at the embedded solution
+    JE: np.ndarray  # (ny - 2 nq, 2 nq) the energy integrals' rows of an exact Jacobian
 
 
 def make_scratch(nq: int, ny: int, nk: int, stages: int = 4) -> Scratch:
@@ -286,7 +345,7 @@ def make_scratch(nq: int, ny: int, nk: int, stages: int = 4) -> Scratch:
         y=z(ny), f=z(ny), ynew=z(ny), yst=z(ny), fst=z(ny), err=z(ny), U=z((stages, ny)),
         R=z(ny), Mf=z((nq, nq)), Kf=z((nq, nq)), Cf=z((nq, nq)), LU=z((nq, nq)),
         LUd=z((nq, nq)), d0=z(nq), xs=z(nq), piv=np.zeros(nq, dtype=np.int64), bvec=z(nq),
-        k_now=z(nk), k_jac=z(nk), fk=z((nk, 2)),
+        k_now=z(nk), k_jac=z(nk), fk=z((nk, 2)), JE=z((ny - 2 * nq, 2 * nq)),
     )  # fmt: skip
 
 
@@ -317,16 +376,27 @@ def step_settings(options, energy_atol: float, t_end: float, body_weight: float)
     )
 
 
-def integrate(P, W, y0, t0, t_end, breakpoints, settings: StepSettings, history: History):
-    """Integrate from ``t0`` to ``t_end``, landing exactly on each breakpoint.
+def integrate(
+    P,
+    W,
+    y0,
+    t0,
+    t_end,
+    breakpoints,
+    settings: StepSettings,
+    history: History,
+    tableau: Tableau = TABLEAU,
+):
+    """Integrate from ``t0`` to ``t_end``, landing exactly on each breakpoint, with the
+    method ``tableau`` (one of :data:`TABLEAUX`).
 
     Accepted steps are written to ``history``; returns an :class:`Integration`.
     """
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     nq = W.Q.shape[0]
-    X = make_scratch(nq, y0.shape[0], P.cont_link.shape[0], TABLEAU.a.shape[0])
+    X = make_scratch(nq, y0.shape[0], P.cont_link.shape[0], tableau.a.shape[0])
     status, npts, t_reached = _integrate(
-        P, W, X, y0, float(t0), float(t_end), breakpoints, settings, TABLEAU, history, counters
+        P, W, X, y0, float(t0), float(t_end), breakpoints, settings, tableau, history, counters
     )
     return Integration(Status(int(status)), int(npts), float(t_reached), counters)
 
@@ -551,6 +621,9 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
     tct = tab.ct
     gam = tab.gamma
     ns = ta.shape[0]
+    expo = tab.error_exponent
+    exact = tab.exact_jacobian
+    JE = X.JE
     rtol = S.rtol
 
     y = X.y
@@ -609,6 +682,9 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
         stale = jac_age >= S.max_jacobian_age or ib != ib_jac
         if stale or (reuse and drifted(k_now, k_jac, S.jacobian_drift)):
             force_jacobian(P, t, y, W, Mf, Kf, Cf, False)  # W holds y's kinematics
+            if exact:
+                inertial_jacobian(P, W, y[nq : 2 * nq], f[nq : 2 * nq], Kf, Cf)
+                power_jacobian(P, t, y, W, JE)
             counters[_N_JACOBIANS] += 1
             jac_age = 0
             for c in range(nk):
@@ -696,8 +772,16 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                 for a in range(nq):
                     U[i, nq + a] = bvec[a]
                     U[i, a] = hg * (R[a] + bvec[a])
-                for k in range(2 * nq, ny):
-                    U[i, k] = hg * R[k]
+                if exact:  # the energy rows of the exact Jacobian (J_E . U of the stage)
+                    for k in range(2 * nq, ny):
+                        s = R[k]
+                        r = k - 2 * nq
+                        for b in range(2 * nq):
+                            s += JE[r, b] * U[i, b]
+                        U[i, k] = hg * s
+                else:
+                    for k in range(2 * nq, ny):
+                        U[i, k] = hg * R[k]
 
             errnorm = 0.0
             if stage_ok:
@@ -726,11 +810,14 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                 if not stage_ok or not math.isfinite(errnorm):
                     h *= FAILED_STAGE_SHRINK
                 else:
-                    h *= max(FAC_MIN, SAFETY * errnorm**ERROR_EXPONENT)
+                    h *= max(FAC_MIN, SAFETY * errnorm**expo)
                 rejected_last = True
                 if jac_age > 0:
                     # the Jacobian is older than this step: renew it before retrying
                     force_jacobian(P, t, y, W, Mf, Kf, Cf, True)
+                    if exact:
+                        inertial_jacobian(P, W, y[nq : 2 * nq], f[nq : 2 * nq], Kf, Cf)
+                        power_jacobian(P, t, y, W, JE)
                     counters[_N_JACOBIANS] += 1
                     jac_age = 0
                     if reuse:
@@ -786,7 +873,7 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
             jac_age += 1
             if reuse:
                 contact_stiffness(P, W, y[nq : 2 * nq], k_now)
-            fac = SAFETY * max(errnorm, ERROR_FLOOR) ** ERROR_EXPONENT
+            fac = SAFETY * max(errnorm, ERROR_FLOOR) ** expo
             fac = min(FAC_MAX, max(FAC_MIN, fac))
             if rejected_last:
                 fac = min(fac, 1.0)
