@@ -13,6 +13,11 @@ DEFAULT_OUTPUT_INTERVAL = 1e-4
 
 #: the integration methods (``SolverOptions.method``; ``dynamics.integrator.TABLEAUX``)
 METHODS = ("ros34pw2", "rodas4")
+#: the contact-force tolerance (BW) each method keeps issue 14's bars with on random
+#: landings (``benchmarks/accuracy.py --random``): RODAS4's dense output between the
+#: steps is an order below its steps, so at 1e-3 its sampled GRF missed 0.01 BW on 2
+#: landings of 150 (rigid two-leg landings near sticking); at 5e-4 on none
+METHOD_FORCE_TOL = {"ros34pw2": 1e-3, "rodas4": 5e-4}
 
 
 @dataclass(frozen=True)
@@ -58,12 +63,14 @@ class SolverOptions:
         force laws' Jacobian.  ``"rodas4"``: RODAS4 (Hairer and Wanner), six stages,
         order 4, with the exact Jacobian (the force laws' and the inverse dynamics'
         partials); it needs a fresh Jacobian every step (``max_jacobian_age = 1``).
+        Give it ``force_tol = METHOD_FORCE_TOL["rodas4"]`` (5e-4), the tolerance it
+        was checked with (the command line's ``--integrator rodas4`` does).
     """
 
     rtol: float = 3e-4
     atol: float = 1e-6
     energy_atol: float | None = None
-    force_tol: float = 1e-3
+    force_tol: float = METHOD_FORCE_TOL["ros34pw2"]
     max_steps: int = 20_000
     first_step: float = 1e-5
     max_step: float = 2e-3

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from wobblingmass.options import METHODS, SolverOptions
+from wobblingmass.options import METHOD_FORCE_TOL, METHODS, SolverOptions
 
 
 def add_model_argument(p: argparse.ArgumentParser) -> None:
@@ -30,10 +30,12 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--force-tol",
         type=float,
-        default=d.force_tol,
+        default=None,
         metavar="BW",
         help="tolerance on each contact's force in a step, in body weights; inf leaves the "
-        f"forces out of the step control (default {d.force_tol:g})",
+        "forces out of the step control (default: the integrator's, "
+        + ", ".join(f"{k} {v:g}" for k, v in METHOD_FORCE_TOL.items())
+        + ")",
     )
     g.add_argument(
         "--max-steps", type=int, default=d.max_steps, help=f"step limit (default {d.max_steps})"
@@ -51,7 +53,7 @@ def solver_options(args: argparse.Namespace) -> SolverOptions:
     return SolverOptions(
         rtol=args.rtol,
         atol=args.atol,
-        force_tol=args.force_tol,
+        force_tol=METHOD_FORCE_TOL[args.integrator] if args.force_tol is None else args.force_tol,
         max_steps=args.max_steps,
         method=args.integrator,
     )
