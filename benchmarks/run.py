@@ -34,7 +34,7 @@ import numpy as np
 import wobblingmass as wm
 from wobblingmass.dynamics.compiled import compile_model
 from wobblingmass.dynamics.eom import make_work
-from wobblingmass.options import REFERENCE_OPTIONS
+from wobblingmass.options import METHOD_FORCE_TOL, REFERENCE_OPTIONS
 from wobblingmass.simulate import run_engine
 
 ROOT = Path(__file__).resolve().parent
@@ -409,10 +409,13 @@ def main(argv=None) -> int:
             "default + Jacobian reuse (age 10, drift 0.05)",
             wm.SolverOptions(max_jacobian_age=10, jacobian_drift=0.05),
         ),
-        ("rodas4 (exact Jacobian), default tolerances", wm.SolverOptions(method="rodas4")),
         (
-            "rodas4, rtol 1e-3, atol 3e-6, force_tol 3e-3",
-            wm.SolverOptions(method="rodas4", rtol=1e-3, atol=3e-6, force_tol=3e-3),
+            "rodas4 (exact Jacobian), force_tol 5e-4",
+            wm.SolverOptions(method="rodas4", force_tol=METHOD_FORCE_TOL["rodas4"]),
+        ),
+        (
+            "rodas4, rtol 6e-4, atol 2e-6, force_tol 5e-4",
+            wm.SolverOptions(method="rodas4", rtol=6e-4, atol=2e-6, force_tol=5e-4),
         ),
     ]
     acc = accuracy(settings, runs)

@@ -13,6 +13,11 @@ DEFAULT_OUTPUT_INTERVAL = 1e-4
 
 #: the integration methods (``SolverOptions.method``; ``dynamics.integrator.TABLEAUX``)
 METHODS = ("ros34pw2", "rodas4")
+#: how a result names its method (``SolverStats.method``, the summary's ``solver.method``)
+METHOD_LABELS = {
+    "ros34pw2": "ROS34PW2 (Rosenbrock-W, order 3)",
+    "rodas4": "RODAS4 (Rosenbrock, order 4, exact Jacobian)",
+}
 #: the contact-force tolerance (BW) each method keeps issue 14's bars with on random
 #: landings (``benchmarks/accuracy.py --random``): RODAS4's dense output between the
 #: steps is an order below its steps, so at 1e-3 its sampled GRF missed 0.01 BW on 2

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from wobblingmass.options import METHOD_LABELS
+
 
 @dataclass(frozen=True)
 class SolverStats:
@@ -34,7 +36,7 @@ class SolverStats:
     jacobians: int
     factorizations: int
     wall_time_s: float
-    method: str = "ROS34PW2 (Rosenbrock-W, order 3)"
+    method: str = METHOD_LABELS["ros34pw2"]
 
 
 @dataclass(frozen=True)

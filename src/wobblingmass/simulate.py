@@ -28,7 +28,7 @@ from wobblingmass.errors import ModelError, SimulationError
 from wobblingmass.limits import check_output_size
 from wobblingmass.model import Model, load_builtin, load_model
 from wobblingmass.model.model import numbers_base
-from wobblingmass.options import DEFAULT_OUTPUT_INTERVAL, SolverOptions
+from wobblingmass.options import DEFAULT_OUTPUT_INTERVAL, METHOD_LABELS, SolverOptions
 from wobblingmass.results import DenseOutput, Peak, Result, SolverStats
 
 
@@ -149,6 +149,7 @@ def run_engine(
         jacobians=int(counters[Counter.JACOBIANS]),
         factorizations=int(counters[Counter.FACTORIZATIONS]),
         wall_time_s=wall,
+        method=METHOD_LABELS[opt.method],
     )
     return EngineRun(compiled=compiled, dense=dense, stats=stats)
 
