@@ -26,9 +26,9 @@ of the largest GRF difference from ``REFERENCE_OPTIONS`` (either component, at t
 method's step points: this harness has no dense output for the other methods), the
 fewest attempted steps that reach it.
 
-Tableaux: ROS34PW2 from ``integrator.transformed_tableau``; RODAS4 (Hairer and Wanner,
-``rodas.f``) and Rodas5P (Steinebach) in the transformed form of OrdinaryDiffEq.jl's
-``Rodas4Tableau`` and ``Rodas5PTableau``.
+Tableaux: ROS34PW2 and RODAS4 (Hairer and Wanner, ``rodas.f``) from the engine
+(``integrator.transformed_tableau``, ``integrator.rodas4_tableau``); Rodas5P (Steinebach)
+in the transformed form of OrdinaryDiffEq.jl's ``Rodas5PTableau``.
 """
 
 from __future__ import annotations
@@ -71,33 +71,11 @@ def ros34pw2():
 
 
 def rodas4():
-    """RODAS4, Hairer & Wanner rodas.f (METH=1), transformed form, as in
-    OrdinaryDiffEq.jl Rodas4Tableau."""
-    s = 6
-    a = np.zeros((s, s))
-    c = np.zeros((s, s))
-    a[1, 0] = 1.544000000000000
-    a[2, :2] = [0.9466785280815826, 0.2557011698983284]
-    a[3, :3] = [3.314825187068521, 2.896124015972201, 0.9986419139977817]
-    a[4, :4] = [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950]
-    a[5, :4] = a[4, :4]
-    a[5, 4] = 1.0
-    c[1, 0] = -5.668800000000000
-    c[2, :2] = [-2.430093356833875, -0.2063599157091915]
-    c[3, :3] = [-0.1073529058151375, -9.594562251023355, -20.47028614809616]
-    c[4, :4] = [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160]
-    c[5, :5] = [
-        8.083246795921522,
-        -7.981132988064893,
-        -31.52159432874371,
-        16.31930543123136,
-        -6.058818238834054,
-    ]
-    m = np.r_[a[4, :4], 1.0, 1.0]
-    e = np.array([0, 0, 0, 0, 0, 1.0])
-    ct = [0, 0.386, 0.21, 0.63, 1.0, 1.0]
+    """RODAS4 as the engine has it (``integrator.rodas4_tableau``), with the gamma_i of
+    the time-derivative term the engine leaves out (Hairer and Wanner's d1..d4)."""
+    t = I.rodas4_tableau()
     gi = [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0]
-    return Tab("RODAS4", a, c, m, e, ct, 0.25, gi, 3)
+    return Tab("RODAS4", t.a, t.c, t.m, t.e, t.ct, t.gamma, gi, 3)
 
 
 def rodas5p():

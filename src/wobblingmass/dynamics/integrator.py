@@ -5,6 +5,10 @@ order 3 with an embedded order-2 solution, stiffly accurate and L-stable.  Being
 a W-method, it keeps its order with an approximate Jacobian, so the Jacobian is
 assembled analytically from the force laws' own partial derivatives (contact,
 friction, connections, actuators) and held for the step and its retries.
+``SolverOptions(method="rodas4")`` runs RODAS4 (Hairer and Wanner) in the same loop
+(:data:`TABLEAUX`): six stages, order 4, which needs the exact Jacobian, so the force
+Jacobian is completed by the inverse dynamics' partials and the energy integrals get
+their rows (``eom.inertial_jacobian``, ``eom.power_jacobian``).
 
 The stiff modes of a landing (regularised friction near sticking, the heel pad,
 the soft-tissue connections) are damped by the method instead of being resolved
@@ -247,8 +251,7 @@ def rodas4_tableau() -> Tableau:
 
 
 #: the methods by ``SolverOptions.method`` (its names: ``options.METHODS``)
-TABLEAUX = {"ros34pw2": TABLEAU, "rodas4": rodas4_tableau()}
-assert tuple(TABLEAUX) == METHODS
+TABLEAUX = dict(zip(METHODS, (TABLEAU, rodas4_tableau()), strict=True))
 #: polynomial terms of the dense output (theta, theta^2, theta^3)
 DENSE_TERMS = TAB_D.shape[0]
 
