@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 import wobblingmass as wm  # noqa: E402
 from wobblingmass.batch import _chunks, _run_chunk  # noqa: E402
-from wobblingmass.simulate import _ensure_loaded, warm_up_summaries  # noqa: E402
+from wobblingmass.simulate import warm_up_summaries  # noqa: E402
 
 GRF_METRICS = ("peak_vertical_grf_N", "time_to_peak_s", "loading_rate_BW_per_s")
 TASK = 16
@@ -86,7 +86,6 @@ def main(argv=None) -> int:
     if "fork" not in mp.get_all_start_methods():
         print("no fork start method here")
         return 0
-    _ensure_loaded()
     warm_up_summaries()
     all_tasks = tasks(2 * TASKS_PER_PROCESS)
     _run_chunk(all_tasks[0])

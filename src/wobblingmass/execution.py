@@ -92,9 +92,8 @@ def _warm_up(parent_pid: int | None = None, pdeathsig: bool = True) -> None:
     warm-up landing again cost each worker 5-10 ms per pool."""
     if parent_pid is not None:
         _die_with_parent(parent_pid, pdeathsig)
-    from wobblingmass.simulate import _ensure_loaded, warm_up_summaries
+    from wobblingmass.simulate import warm_up_summaries
 
-    _ensure_loaded()
     warm_up_summaries()
 
 
@@ -124,9 +123,8 @@ class ProcessExecutor:
             # load the kernels here once, so that every pool's workers inherit them (each
             # worker of each pool loaded them from numba's cache: 0.4 s a pool on 2 cores,
             # and the summary-only path's another 30-50 ms a worker)
-            from wobblingmass.simulate import _ensure_loaded, warm_up_summaries
+            from wobblingmass.simulate import warm_up_summaries
 
-            _ensure_loaded()
             warm_up_summaries()
         it = iter(tasks)
         import threading

@@ -27,7 +27,8 @@ METHOD_FORCE_TOL = {"ros34pw2": 1e-3, "rodas4": 5e-4}
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Settings of the integrator (ROS34PW2 Rosenbrock-W, see ``dynamics.integrator``).
+    """Settings of the integrator (ROS34PW2 Rosenbrock-W by default, or RODAS4: ``method``;
+    see ``dynamics.integrator``).
 
     Parameters
     ----------

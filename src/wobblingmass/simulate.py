@@ -479,8 +479,10 @@ def warm_up_summaries() -> None:
     benchmark landings.  A pool's parent calls it before it forks, so that its workers
     inherit them: each forked worker of each pool loaded them from numba's cache on
     its first landing, 30-50 ms.  Not part of :func:`warm_up`, which every process that
-    simulates runs (``wobblingmass simulate`` needs none of these)."""
+    simulates runs (``wobblingmass simulate`` needs none of these); it runs that first
+    (:func:`_ensure_loaded`), so one call loads everything a pool's landings need."""
     global _SUMMARIES_LOADED
+    _ensure_loaded()
     if _SUMMARIES_LOADED:
         return
     _SUMMARIES_LOADED = True

@@ -404,6 +404,19 @@ def integrate(
     return Integration(Status(int(status)), int(npts), float(t_reached), counters)
 
 
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def jacobian(P, t, y, f, W, X, exact, fresh):
+    """The method's Jacobian at ``(t, y)`` (``f``: the right-hand side there) into ``X``:
+    the force laws' ``Mf``, ``Kf``, ``Cf`` (``eom.force_jacobian``; ``fresh=False``
+    reuses ``y``'s kinematics in ``W``), completed to the exact Jacobian when the method
+    needs it (``exact``: the inverse dynamics' partials and the energy rows ``JE``)."""
+    nq = W.Q.shape[0]
+    force_jacobian(P, t, y, W, X.Mf, X.Kf, X.Cf, fresh)
+    if exact:
+        inertial_jacobian(P, W, y[nq : 2 * nq], f[nq : 2 * nq], X.Kf, X.Cf)
+        power_jacobian(P, t, y, W, X.JE)
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
 def lu_factor(A, piv):
     """In-place LU with partial pivoting.  Returns False if singular."""
@@ -684,10 +697,7 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
 
         stale = jac_age >= S.max_jacobian_age or ib != ib_jac
         if stale or (reuse and drifted(k_now, k_jac, S.jacobian_drift)):
-            force_jacobian(P, t, y, W, Mf, Kf, Cf, False)  # W holds y's kinematics
-            if exact:
-                inertial_jacobian(P, W, y[nq : 2 * nq], f[nq : 2 * nq], Kf, Cf)
-                power_jacobian(P, t, y, W, JE)
+            jacobian(P, t, y, f, W, X, exact, False)  # W holds y's kinematics
             counters[_N_JACOBIANS] += 1
             jac_age = 0
             for c in range(nk):
@@ -817,10 +827,7 @@ def _integrate(P, W, X, y0, t0, t_end, bps, S, tab, H, counters):
                 rejected_last = True
                 if jac_age > 0:
                     # the Jacobian is older than this step: renew it before retrying
-                    force_jacobian(P, t, y, W, Mf, Kf, Cf, True)
-                    if exact:
-                        inertial_jacobian(P, W, y[nq : 2 * nq], f[nq : 2 * nq], Kf, Cf)
-                        power_jacobian(P, t, y, W, JE)
+                    jacobian(P, t, y, f, W, X, exact, True)
                     counters[_N_JACOBIANS] += 1
                     jac_age = 0
                     if reuse:
